@@ -1,0 +1,83 @@
+// Foot contacts: when each foot of a clip is planted, found from the whole clip's motion, the
+// walking speed of an in-place clip, and the legs of a skeleton guessed from its shape.
+//
+// Offline analysis (issue 6), like motion_metrics.h: deterministic, not allocation-free, no graph
+// types. Frames are local poses, flat and frame-major (times.size() × joint_count, as
+// ikg::BakedClip::frames); positions are in model space, metres; times in seconds.
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include "ikg/runtime/motion_metrics.h"
+#include "ikg/runtime/result.h"
+#include "ikg/runtime/skeleton.h"
+
+namespace ikg {
+
+// When a foot counts as planted. A foot is planted at a frame when every one of its points is
+// low (height above the ground, measured from the lowest height that point reaches over the clip,
+// at most max_height: so an ankle 8 cm above the sole needs no setting) and its first point, the
+// contact point, is slow (horizontal speed in the ground frame at most max_speed). Once planted,
+// it stays planted until height or speed exceeds (1 + hysteresis) × its threshold.
+struct ContactDetectionSettings {
+  float max_height = 0.04f;    // metres above the point's lowest height in the clip; > 0
+  float max_speed = 0.35f;     // metres per second, horizontal, ground frame; > 0
+  float hysteresis = 0.5f;     // >= 0
+  float min_duration = 0.1f;   // seconds; shorter contacts are dropped; >= 0
+  float max_gap = 0.05f;       // seconds; a shorter gap between two contacts of a foot is closed
+};
+
+// A planted interval of one foot: frames first..last inclusive. In a looping clip a contact that
+// runs over the end into frame 0 is one contact with last < first (as ContactMetrics).
+struct DetectedContact {
+  int foot = 0;  // index into the feet given
+  int first = 0;
+  int last = 0;
+};
+
+struct ContactDetectionInput {
+  const Skeleton* skeleton = nullptr;
+  std::span<const Transform> frames;  // times.size() × joint_count local poses, frame-major
+  std::span<const float> times;       // strictly increasing, at least 2
+  // The clip loops: its last frame repeats the first (glTF convention); contacts may wrap.
+  bool looping = false;
+  MetricsGround ground;  // plane and ground-frame velocity (estimate_ground_velocity)
+  std::vector<MetricsFoot> feet;
+  ContactDetectionSettings settings;
+};
+
+// The contacts of every foot, sorted by foot then first frame. An Error names the first invalid
+// field (sizes, joint indices, times, settings).
+Result<std::vector<DetectedContact>> detect_foot_contacts(const ContactDetectionInput& input);
+
+// The velocity of the ground frame (MetricsGround::velocity) of a clip, in model space, m/s,
+// horizontal: the median over frames of the horizontal velocity of the lowest foot's contact
+// point. A root-motion clip, whose stance feet stand still, gives zero (speeds below 0.05 m/s
+// are snapped to zero); an in-place clip, whose stance feet slide backwards, gives that sliding
+// velocity. input.ground.velocity is ignored.
+Result<Vec3> estimate_ground_velocity(const ContactDetectionInput& input);
+
+// Contacts as motion_metrics.h takes them: a wrapping contact becomes its two parts (first..end,
+// 0..last), which compute_motion_metrics merges back when MotionMetricsInput::looping.
+std::vector<FootContact> metrics_contacts(std::span<const DetectedContact> contacts,
+                                          int frame_count);
+
+// Whether the first and last frames are the same pose (every joint within 1e-4 rad and 1e-5 m
+// plus 1e-5 relative): such a clip loops.
+bool frames_loop(std::span<const Transform> frames, int joint_count);
+
+// A leg found from the skeleton's shape: a chain from a branching joint down to a leaf whose
+// rest-pose model height is within 15% of the skeleton's height span from its lowest joint (a
+// foot or paw). Chains of 4 or more joints end hip, knee, ankle, toe; chains of 3 have no toe.
+struct GuessedLeg {
+  int hip = -1;
+  int knee = -1;
+  int ankle = -1;
+  int toe = -1;  // -1: none
+};
+
+// Every leg, in joint order of the ankle; empty when the shape has none.
+std::vector<GuessedLeg> guess_legs(const Skeleton& skeleton);
+
+}  // namespace ikg
