@@ -4,6 +4,7 @@ add_library(ikg_runtime STATIC
   src/exr.cpp
   src/forward_kinematics.cpp
   src/gltf.cpp
+  src/key_reduction.cpp
   src/motion_metrics.cpp
   src/sampling.cpp
   src/skeleton.cpp

@@ -1613,6 +1613,23 @@ Json bake_animation(const Reporter& report, const std::string& element, const Gl
   }
   const std::size_t node_count =
       doc.source->json.contains("nodes") ? doc.source->json["nodes"].size() : 0;
+  if (!baked.kept_keys.empty()) {
+    if (baked.kept_keys.size() != joints * 3) {
+      report.fail(element + ".kept_keys", std::to_string(baked.kept_keys.size()) +
+                                              " channels for " + std::to_string(joints) +
+                                              " joints (3 paths each)");
+    }
+    for (std::size_t c = 0; c < baked.kept_keys.size(); ++c) {
+      const std::vector<int>& kept = baked.kept_keys[c];
+      bool ok = !kept.empty() && kept.front() == 0 && kept.back() == static_cast<int>(frames) - 1;
+      for (std::size_t k = 1; k < kept.size() && ok; ++k) ok = kept[k] > kept[k - 1];
+      if (!ok) {
+        report.fail(element + ".kept_keys[" + std::to_string(c) + "]",
+                    "not increasing from the first frame to the last (" + std::to_string(frames) +
+                        " frames)");
+      }
+    }
+  }
 
   const auto add_accessor = [&](const std::vector<float>& values, const char* type,
                                 std::size_t count, const Json* min, const Json* max) {
@@ -1631,15 +1648,35 @@ Json bake_animation(const Reporter& report, const std::string& element, const Gl
 
   const Json time_min = float_array({baked.times.front()});
   const Json time_max = float_array({baked.times.back()});
-  const int input = add_accessor(baked.times, "SCALAR", frames, &time_min, &time_max);
+  // A reduced clip has one key-time accessor per distinct set of kept frames, made when a channel
+  // first needs it; a full one shares the frame times.
+  const int input = baked.kept_keys.empty()
+                        ? add_accessor(baked.times, "SCALAR", frames, &time_min, &time_max)
+                        : -1;
+  std::map<std::vector<int>, int> reduced_inputs;
+  const auto input_for = [&](const std::vector<int>& kept) {
+    const auto found = reduced_inputs.find(kept);
+    if (found != reduced_inputs.end()) return found->second;
+    std::vector<float> times;
+    times.reserve(kept.size());
+    for (int f : kept) times.push_back(baked.times[static_cast<std::size_t>(f)]);
+    const int accessor = add_accessor(times, "SCALAR", times.size(), &time_min, &time_max);
+    reduced_inputs.emplace(kept, accessor);
+    return accessor;
+  };
 
   Json channels = Json::array();
   Json samplers = Json::array();
   const auto add_channel = [&](std::size_t j, TrackPath path) {
+    const std::vector<int>* kept = baked.kept_keys.empty()
+                                       ? nullptr
+                                       : &baked.kept_keys[j * 3 + static_cast<std::size_t>(path)];
+    const std::size_t keys = kept ? kept->size() : frames;
     std::vector<float> values;
-    values.reserve(frames * 4);
+    values.reserve(keys * 4);
     Quat previous = Quat::Identity();
-    for (std::size_t f = 0; f < frames; ++f) {
+    for (std::size_t k = 0; k < keys; ++k) {
+      const std::size_t f = kept ? static_cast<std::size_t>((*kept)[k]) : k;
       const Transform& t = baked.frames[f * joints + j];
       if (path == TrackPath::translation) {
         values.insert(values.end(), {t.translation.x(), t.translation.y(), t.translation.z()});
@@ -1649,15 +1686,15 @@ Json bake_animation(const Reporter& report, const std::string& element, const Gl
         // Consecutive keys on the same hemisphere: the shortest-arc slerp every player does gives
         // the same result, and players that interpolate components do not flip.
         Quat q = t.rotation.normalized();
-        if (f > 0 && q.dot(previous) < 0.0f) q.coeffs() = -q.coeffs();
+        if (k > 0 && q.dot(previous) < 0.0f) q.coeffs() = -q.coeffs();
         previous = q;
         values.insert(values.end(), {q.x(), q.y(), q.z(), q.w()});
       }
     }
-    const int output = add_accessor(values, path == TrackPath::rotation ? "VEC4" : "VEC3", frames,
-                                    nullptr, nullptr);
+    const int output =
+        add_accessor(values, path == TrackPath::rotation ? "VEC4" : "VEC3", keys, nullptr, nullptr);
     Json sampler = Json::object();
-    sampler["input"] = input;
+    sampler["input"] = kept ? input_for(*kept) : input;
     sampler["interpolation"] = "LINEAR";
     sampler["output"] = output;
     samplers.push_back(std::move(sampler));
@@ -1674,25 +1711,11 @@ Json bake_animation(const Reporter& report, const std::string& element, const Gl
       report.fail(element, "skeleton joint " + std::to_string(j) + " names node " +
                                std::to_string(node) + ", which the document does not have");
     }
-    for (TrackPath path : {TrackPath::translation, TrackPath::rotation, TrackPath::scale}) {
-      bool write = false;
-      if (baked.source_clip) {
-        for (const Track& track : baked.source_clip->tracks) {
-          if (track.node == node && track.path == path) write = true;
-        }
-      }
-      const Transform& rest = skeleton.rest[j];
-      for (std::size_t f = 0; f < frames && !write; ++f) {
-        const Transform& t = baked.frames[f * joints + j];
-        if (path == TrackPath::translation) write = !vector_equal(t.translation, rest.translation);
-        if (path == TrackPath::rotation) write = !rotation_equal(t.rotation, rest.rotation);
-        if (path == TrackPath::scale) write = !vector_equal(t.scale, rest.scale);
-      }
-      if (write) add_channel(j, path);
-    }
   }
-  // glTF requires at least one channel; a clip that holds the rest pose keeps the root still.
-  if (channels.empty()) add_channel(0, TrackPath::rotation);
+  const std::vector<std::uint8_t> written = written_channels(skeleton, baked);
+  for (std::size_t c = 0; c < written.size(); ++c) {
+    if (written[c]) add_channel(c / 3, static_cast<TrackPath>(c % 3));
+  }
 
   Json animation = Json::object();
   if (!baked.name.empty()) animation["name"] = baked.name;
@@ -1928,6 +1951,47 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
 }
 
 }  // namespace
+
+std::vector<std::uint8_t> written_channels(const Skeleton& skeleton, const BakedClip& baked) {
+  const std::size_t joints = static_cast<std::size_t>(skeleton.joint_count());
+  const std::size_t frames = baked.times.size();
+  if (joints == 0 || frames == 0 || baked.frames.size() != frames * joints) return {};
+  std::vector<std::uint8_t> written(joints * 3, 0);
+  bool any = false;
+  for (std::size_t j = 0; j < joints; ++j) {
+    const int node = skeleton.gltf_node[j];
+    for (TrackPath path : {TrackPath::translation, TrackPath::rotation, TrackPath::scale}) {
+      bool write = false;
+      if (baked.source_clip) {
+        for (const Track& track : baked.source_clip->tracks) {
+          if (track.node == node && track.path == path) write = true;
+        }
+      }
+      const Transform& rest = skeleton.rest[j];
+      for (std::size_t f = 0; f < frames && !write; ++f) {
+        const Transform& t = baked.frames[f * joints + j];
+        if (path == TrackPath::translation) write = !vector_equal(t.translation, rest.translation);
+        if (path == TrackPath::rotation) write = !rotation_equal(t.rotation, rest.rotation);
+        if (path == TrackPath::scale) write = !vector_equal(t.scale, rest.scale);
+      }
+      written[j * 3 + static_cast<std::size_t>(path)] = write ? 1 : 0;
+      any = any || write;
+    }
+  }
+  // glTF requires at least one channel; a clip that holds the rest pose keeps the root still.
+  if (!any) written[1] = 1;
+  return written;
+}
+
+std::size_t written_key_count(const Skeleton& skeleton, const BakedClip& baked) {
+  const std::vector<std::uint8_t> written = written_channels(skeleton, baked);
+  std::size_t keys = 0;
+  for (std::size_t c = 0; c < written.size(); ++c) {
+    if (!written[c]) continue;
+    keys += c < baked.kept_keys.size() ? baked.kept_keys[c].size() : baked.times.size();
+  }
+  return keys;
+}
 
 Result<GltfDocument> load_gltf(const fs::path& path) {
   try {

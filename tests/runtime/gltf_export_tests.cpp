@@ -148,25 +148,6 @@ void round_trip(const std::string& asset, const std::string& output_name) {
   }
 }
 
-// The Khronos validator over `files` (one node process), when the node side of the tests is
-// installed: "" when every file has zero errors, otherwise its report.
-std::optional<std::string> validate(const std::vector<fs::path>& files) {
-  const fs::path script = fs::path(IKG_SOURCE_DIR) / "tests/node/validate.mjs";
-  // The stamp is written by tests/node/npm_ci.cmake once `npm ci` has finished.
-  const fs::path stamp = fs::path(IKG_SOURCE_DIR) / "tests/node/node_modules/.ikg-lock-sha256";
-  if (!fs::exists(script) || !fs::exists(stamp) ||
-      std::system("node --version >/dev/null 2>&1") != 0) {
-    return std::nullopt;
-  }
-  ikg::test::TempDir dir("ikg-validate");
-  std::string command = "node '" + script.string() + "'";
-  for (const auto& file : files) command += " '" + file.string() + "'";
-  command += " >'" + (dir / "out.txt").string() + "' 2>&1";
-  const int status = std::system(command.c_str());
-  const std::string out = ikg::test::read_file(dir / "out.txt");
-  return status == 0 ? std::string() : out;
-}
-
 }  // namespace
 
 TEST_CASE("glTF export: round trip through .glb at the key rate", "[runtime][gltf]") {
@@ -383,7 +364,7 @@ TEST_CASE("glTF export: animated matrix nodes become TRS, and channels are those
   for (std::size_t i = 0; i < expected.size(); ++i) {
     CHECK((expected[i] - actual[i]).cwiseAbs().maxCoeff() <= 1e-5f * model_size(expected));
   }
-  if (auto report = validate({dir / "bent.glb"})) CHECK(*report == "");
+  if (auto report = ikg::test::validate_gltf({dir / "bent.glb"})) CHECK(*report == "");
 
   // A clip that holds the rest pose still has the one channel glTF requires.
   ikg::BakedClip still = baked;
@@ -514,7 +495,7 @@ TEST_CASE("glTF export: every written file passes the Khronos glTF-Validator",
       written.push_back(dir / name);
     }
   }
-  const auto report = validate(written);
+  const auto report = ikg::test::validate_gltf(written);
   if (!report) IKG_SKIP("node or tests/node/node_modules not installed");
   CHECK(*report == "");
 }

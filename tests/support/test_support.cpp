@@ -61,6 +61,23 @@ std::string read_file(const fs::path& path) {
   return s.str();
 }
 
+std::optional<std::string> validate_gltf(const std::vector<fs::path>& files) {
+  const fs::path script = fs::path(IKG_SOURCE_DIR) / "tests/node/validate.mjs";
+  // The stamp is written by tests/node/npm_ci.cmake once `npm ci` has finished.
+  const fs::path stamp = fs::path(IKG_SOURCE_DIR) / "tests/node/node_modules/.ikg-lock-sha256";
+  if (!fs::exists(script) || !fs::exists(stamp) ||
+      std::system("node --version >/dev/null 2>&1") != 0) {
+    return std::nullopt;
+  }
+  TempDir dir("ikg-validate");
+  std::string command = "node '" + script.string() + "'";
+  for (const auto& file : files) command += " '" + file.string() + "'";
+  command += " >'" + (dir / "out.txt").string() + "' 2>&1";
+  const int status = std::system(command.c_str());
+  const std::string out = read_file(dir / "out.txt");
+  return status == 0 ? std::string() : out;
+}
+
 CommandResult run_ikgraph(const std::string& args) {
   TempDir dir("ikg-run");
   const fs::path out = dir / "out.txt";

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace ikg::test {
 
@@ -35,6 +36,11 @@ struct CommandResult {
 };
 // Runs the ikgraph executable with the given argument string (shell-quoted by the caller).
 CommandResult run_ikgraph(const std::string& args);
+
+// The Khronos glTF-Validator over `files` (one node process), when the node side of the tests is
+// installed (tests/node, `npm ci`): "" when every file has zero errors, otherwise its report;
+// nullopt when node or the validator is absent (the caller skips with a message).
+std::optional<std::string> validate_gltf(const std::vector<std::filesystem::path>& files);
 
 void write_file(const std::filesystem::path& path, const std::string& bytes);
 std::string read_file(const std::filesystem::path& path);

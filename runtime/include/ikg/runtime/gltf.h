@@ -1,6 +1,8 @@
 // glTF 2.0 import and export: skeletons and clips from .gltf/.glb, baked clips back into a copy.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <span>
@@ -44,7 +46,19 @@ struct BakedClip {
   // glTF channels written per joint and path: those the source clip animated (when given), plus
   // any whose baked value differs from the rest pose. Keys are LINEAR.
   const Clip* source_clip = nullptr;
+  // The frames written as keys per joint and path, at [joint * 3 + path] (TrackPath order), each
+  // increasing from the first frame to the last: a reduced clip (key_reduction.h). Empty: every
+  // frame is a key.
+  std::vector<std::vector<int>> kept_keys;
 };
+
+// The channels write_gltf writes for `baked` (on `skeleton`, the document's skeleton it names), at
+// [joint * 3 + path]: 1 when written. Empty when frames does not hold times × joints transforms.
+std::vector<std::uint8_t> written_channels(const Skeleton& skeleton, const BakedClip& baked);
+
+// The number of keys write_gltf writes for `baked`: over its written channels, the kept frames, or
+// every frame when kept_keys is empty.
+std::size_t written_key_count(const Skeleton& skeleton, const BakedClip& baked);
 
 // Writes a copy of the document with the baked clips added or replaced, preserving everything
 // else (meshes, skins, materials, images, extensions, extras). .glb or .gltf (+ .bin beside it)
