@@ -3,6 +3,7 @@ add_library(ikg_runtime STATIC
   src/clip.cpp
   src/exr.cpp
   src/forward_kinematics.cpp
+  src/ground.cpp
   src/gltf.cpp
   src/key_reduction.cpp
   src/motion_metrics.cpp

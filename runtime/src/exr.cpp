@@ -1,4 +1,4 @@
-// OpenEXR animation textures. The only file that includes OpenEXR headers.
+// OpenEXR animation textures and heightfields. The only file that includes OpenEXR headers.
 #include "ikg/runtime/exr.h"
 
 #include <unistd.h>
@@ -15,6 +15,7 @@
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 #include <ImfStringVectorAttribute.h>
+#include <ImfVecAttribute.h>
 
 #include <atomic>
 #include <cmath>
@@ -38,6 +39,14 @@ constexpr const char* kJointNames = "ikg.jointNames";
 constexpr const char* kFrameTimes = "ikg.frameTimes";
 constexpr const char* kClip = "ikg.clip";
 constexpr const char* kChannels[4] = {"R", "G", "B", "A"};
+
+constexpr const char* kHeightOrigin = "ikg.heightfield.origin";
+constexpr const char* kHeightSize = "ikg.heightfield.size";
+constexpr const char* kHeightScale = "ikg.heightfield.scale";
+constexpr const char* kHeightOffset = "ikg.heightfield.offset";
+// With several channels, the first of these present is the height.
+constexpr const char* kHeightChannels[3] = {"height", "Y", "R"};
+constexpr const char* kHeightWriteChannel = "Y";
 
 std::atomic<unsigned> temp_counter{0};
 
@@ -206,6 +215,141 @@ Result<AnimationTexture> read_animation_texture(const fs::path& path) {
   } catch (const std::exception& e) {
     return fail(path, "cannot read: " + one_line(e.what()));
   }
+}
+
+namespace {
+
+// An attribute of the expected type, or an error when one of that name has another type.
+template <class A>
+Status typed_attribute(const fs::path& path, const Imf::Header& header, const char* name,
+                       const char* type_name, const A*& out) {
+  out = nullptr;
+  const auto it = header.find(name);
+  if (it == header.end()) return Ok{};
+  out = dynamic_cast<const A*>(&it.attribute());
+  if (out == nullptr)
+    return fail(path, std::string(name) + ": a " + it.attribute().typeName() +
+                          " attribute, expected " + type_name);
+  return Ok{};
+}
+
+}  // namespace
+
+Result<Heightfield> read_heightfield(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return fail(path, "no such file");
+  try {
+    Imf::InputFile file(path.string().c_str());
+    const Imf::Header& header = file.header();
+    const Imf::ChannelList& channels = header.channels();
+    std::vector<std::string> names;
+    for (auto it = channels.begin(); it != channels.end(); ++it) names.emplace_back(it.name());
+    std::string chosen;
+    if (names.size() == 1) {
+      chosen = names[0];
+    } else {
+      for (const char* candidate : kHeightChannels) {
+        if (channels.findChannel(candidate) != nullptr) {
+          chosen = candidate;
+          break;
+        }
+      }
+    }
+    if (chosen.empty()) {
+      std::string listed;
+      for (const std::string& n : names) listed += (listed.empty() ? "" : ", ") + n;
+      return fail(path, "channels: " + std::to_string(names.size()) +
+                            " channels (" + (listed.empty() ? std::string("none") : listed) +
+                            ") and none named height, Y or R: a heightfield has one float channel");
+    }
+    const Imf::Channel& channel = *channels.findChannel(chosen);
+    if (channel.type != Imf::FLOAT && channel.type != Imf::HALF)
+      return fail(path, "channels." + chosen + ": unsigned integer texels, expected float or half");
+    if (channel.xSampling != 1 || channel.ySampling != 1)
+      return fail(path, "channels." + chosen + ": subsampled, expected one value per texel");
+
+    const Imath::Box2i window = header.dataWindow();
+    const long long width = static_cast<long long>(window.max.x) - window.min.x + 1;
+    const long long height = static_cast<long long>(window.max.y) - window.min.y + 1;
+    if (width < 1 || height < 1)
+      return fail(path, "dataWindow: " + std::to_string(width) + "x" + std::to_string(height) +
+                            " texels (a heightfield needs at least one)");
+    // 2^28 texels (1 GiB of floats) is far beyond any terrain a walk needs; a larger window is a
+    // damaged header rather than a request to allocate it.
+    if (width * height > (1LL << 28))
+      return fail(path, "dataWindow: " + std::to_string(width) + "x" + std::to_string(height) +
+                            " texels is too large for a heightfield");
+
+    Heightfield field;
+    field.width = static_cast<int>(width);
+    field.height = static_cast<int>(height);
+    field.size = Vec2(static_cast<float>(width - 1), static_cast<float>(height - 1));
+    const Imf::V2fAttribute* origin = nullptr;
+    const Imf::V2fAttribute* size = nullptr;
+    const Imf::FloatAttribute* scale = nullptr;
+    const Imf::FloatAttribute* offset = nullptr;
+    for (Status s : {typed_attribute(path, header, kHeightOrigin, "v2f", origin),
+                     typed_attribute(path, header, kHeightSize, "v2f", size),
+                     typed_attribute(path, header, kHeightScale, "float", scale),
+                     typed_attribute(path, header, kHeightOffset, "float", offset)})
+      if (!s) return s.error();
+    if (origin) field.origin = Vec2(origin->value().x, origin->value().y);
+    if (size) field.size = Vec2(size->value().x, size->value().y);
+    if (scale) field.scale = scale->value();
+    if (offset) field.offset = offset->value();
+
+    field.heights.assign(static_cast<std::size_t>(width * height), 0.0f);
+    Imf::FrameBuffer buffer;
+    const std::size_t x_stride = sizeof(float), y_stride = x_stride * static_cast<std::size_t>(width);
+    // Slices are addressed from the data window's origin.
+    char* base = reinterpret_cast<char*>(field.heights.data()) -
+                 static_cast<std::ptrdiff_t>(window.min.x) * static_cast<std::ptrdiff_t>(x_stride) -
+                 static_cast<std::ptrdiff_t>(window.min.y) * static_cast<std::ptrdiff_t>(y_stride);
+    buffer.insert(chosen.c_str(), Imf::Slice(Imf::FLOAT, base, x_stride, y_stride));
+    file.setFrameBuffer(buffer);
+    file.readPixels(window.min.y, window.max.y);
+    if (Status s = field.validate(); !s) return fail(path, s.error().message);
+    return field;
+  } catch (const std::exception& e) {
+    return fail(path, "cannot read: " + one_line(e.what()));
+  }
+}
+
+Status write_heightfield(const fs::path& path, const Heightfield& field) {
+  if (Status s = field.validate(); !s) return fail(path, s.error().message);
+  std::error_code ec;
+  const fs::path folder = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  if (!fs::is_directory(folder, ec)) return fail(path, "cannot write: no folder " + folder.string());
+  const fs::path temp = temp_path(path);
+  try {
+    Imf::Header header(field.width, field.height);
+    header.compression() = Imf::ZIP_COMPRESSION;
+    header.lineOrder() = Imf::INCREASING_Y;
+    header.channels().insert(kHeightWriteChannel, Imf::Channel(Imf::FLOAT));
+    header.insert(kHeightOrigin, Imf::V2fAttribute(Imath::V2f(field.origin.x(), field.origin.y())));
+    header.insert(kHeightSize, Imf::V2fAttribute(Imath::V2f(field.size.x(), field.size.y())));
+    header.insert(kHeightScale, Imf::FloatAttribute(field.scale));
+    header.insert(kHeightOffset, Imf::FloatAttribute(field.offset));
+    Imf::FrameBuffer buffer;
+    const std::size_t x_stride = sizeof(float), y_stride = x_stride * field.width;
+    // OpenEXR reads through a non-const pointer but does not write to the slice when writing.
+    buffer.insert(kHeightWriteChannel,
+                  Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(field.heights.data())),
+                             x_stride, y_stride));
+    Imf::OutputFile file(temp.string().c_str(), header);
+    file.setFrameBuffer(buffer);
+    file.writePixels(field.height);
+  } catch (const std::exception& e) {
+    fs::remove(temp, ec);
+    return fail(path, "cannot write: " + one_line(e.what()));
+  }
+  fs::rename(temp, path, ec);
+  if (ec) {
+    const std::string message = ec.message();
+    fs::remove(temp, ec);
+    return fail(path, "cannot rename the temporary file into place: " + message);
+  }
+  return Ok{};
 }
 
 }  // namespace ikg

@@ -1,5 +1,5 @@
-// OpenEXR animation textures for GPU crowds: a baked clip's skinning matrices, one row per frame.
-// Layout and attributes: docs/exr-animation-texture.md.
+// OpenEXR I/O: animation textures for GPU crowds (a baked clip's skinning matrices, one row per
+// frame; docs/exr-animation-texture.md) and terrain heightfields (docs/ground.md).
 #pragma once
 
 #include <filesystem>
@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "ikg/runtime/gltf.h"
+#include "ikg/runtime/ground.h"
 #include "ikg/runtime/result.h"
 #include "ikg/runtime/skeleton.h"
 
@@ -51,5 +52,18 @@ inline Status write_animation_texture(const std::filesystem::path& path, const S
 
 // Reads and checks a texture written by write_animation_texture (layout version 1).
 Result<AnimationTexture> read_animation_texture(const std::filesystem::path& path);
+
+// Reads a terrain heightfield: one FLOAT or HALF channel of any name (with several channels, the
+// one named "height", else "Y", else "R"); the data window's texel (min.x, min.y) is texel (0, 0),
+// scanline y = row (increasing z). Placement from the attributes "ikg.heightfield.origin" (v2f,
+// default (0, 0)), "ikg.heightfield.size" (v2f, default (width - 1, height - 1): 1 m texels),
+// "ikg.heightfield.scale" (float, default 1) and "ikg.heightfield.offset" (float, default 0).
+// Every problem is one line naming the file and what is wrong.
+Result<Heightfield> read_heightfield(const std::filesystem::path& path);
+
+// Writes `field` as one FLOAT channel "Y" with the four placement attributes; ZIP, increasing-Y
+// scanlines, nothing else in the header: the same field gives the same bytes. Written to a
+// temporary name, then renamed into place.
+Status write_heightfield(const std::filesystem::path& path, const Heightfield& field);
 
 }  // namespace ikg

@@ -5,6 +5,7 @@
 #include "ikg/runtime/exr.h"
 #include "ikg/runtime/forward_kinematics.h"
 #include "ikg/runtime/gltf.h"
+#include "ikg/runtime/ground.h"
 #include "ikg/runtime/math.h"
 #include "ikg/runtime/pose.h"
 #include "ikg/runtime/result.h"
