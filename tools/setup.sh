@@ -11,6 +11,11 @@ command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
+# Optional, installed only as root: Chromium renders the HTML bake report in one test, which is
+# skipped with a message without it.
+if [ "$(id -u)" = 0 ] && ! dpkg-query -W -f='${Status}' chromium 2>/dev/null | grep -q "install ok installed"; then
+  missing+=(chromium)
+fi
 if ((${#missing[@]})); then
   if [ "$(id -u)" = 0 ]; then
     echo "setup: installing ${missing[*]}"

@@ -45,8 +45,10 @@ BakeResult bake(const CompiledGraphPtr& graph, const Clip& clip, const BakeOptio
     const auto& outputs = graph->nodes()[n].descriptor().outputs;
     for (int o = 0; o < static_cast<int>(outputs.size()); ++o) {
       const PinType type = outputs[o].type;
-      if (type != PinType::float_ && type != PinType::bool_ && type != PinType::int_) continue;
-      result.traces.push_back(OutputTrace{n, o, std::vector<float>(frame_count, 0.0f)});
+      const int width = type == PinType::vec3 ? 3 : 1;
+      if (type != PinType::float_ && type != PinType::bool_ && type != PinType::int_ && width == 1)
+        continue;
+      result.traces.push_back(OutputTrace{n, o, width, std::vector<float>(frame_count * width, 0.0f)});
     }
   }
 
@@ -64,6 +66,8 @@ BakeResult bake(const CompiledGraphPtr& graph, const Clip& clip, const BakeOptio
       if (const float* x = std::get_if<float>(&v)) trace.values[f] = *x;
       else if (const bool* b = std::get_if<bool>(&v)) trace.values[f] = *b ? 1.0f : 0.0f;
       else if (const std::int32_t* i = std::get_if<std::int32_t>(&v)) trace.values[f] = float(*i);
+      else if (const Vec3* p = std::get_if<Vec3>(&v))
+        std::copy(p->data(), p->data() + 3, trace.values.begin() + f * 3);
     }
     previous.local = output.local;  // same sizes: no allocation
     previous.model = output.model;

@@ -1,3 +1,8 @@
+# The bake's motion-quality report (JSON, table, HTML page): a library, so that tests call it.
+add_library(ikgraph_report STATIC quality_report.cpp html_report.cpp)
+target_include_directories(ikgraph_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ikgraph_report PUBLIC ikg::runtime ikg::graph nlohmann_json::nlohmann_json)
+
 # The ikgraph command-line program.
 add_executable(ikgraph
   main.cpp
@@ -11,7 +16,7 @@ add_executable(ikgraph
   graph_job.cpp
 )
 target_include_directories(ikgraph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(ikgraph PRIVATE ikg::runtime ikg::graph CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(ikgraph PRIVATE ikgraph_report ikg::runtime ikg::graph CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS ikgraph RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The IK plugin is loaded from plugins/ beside the executable: build it with the program.
 add_dependencies(ikgraph ikg_ik_plugin)

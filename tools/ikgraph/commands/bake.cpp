@@ -40,9 +40,18 @@ nlohmann::ordered_json node_report(const CompiledGraph& graph, const BakeResult&
     if (d.other_reason_frames) reasons["other"] = d.other_reason_frames;
     // Per frame, the node's scalar outputs: a solver's reached / distance / iterations / error.
     nlohmann::ordered_json frames = nlohmann::ordered_json::object();
-    for (const OutputTrace& trace : baked.traces)
-      if (trace.node == static_cast<int>(n))
-        frames[node.descriptor().outputs[trace.output].name] = trace.values;
+    for (const OutputTrace& trace : baked.traces) {
+      if (trace.node != static_cast<int>(n)) continue;
+      auto& values = frames[node.descriptor().outputs[trace.output].name];
+      if (trace.width == 1) {
+        values = trace.values;
+        continue;
+      }
+      values = nlohmann::ordered_json::array();  // Vec3 outputs: [x, y, z] per frame
+      for (std::size_t i = 0; i < trace.values.size(); i += trace.width)
+        values.push_back(std::vector<float>(trace.values.begin() + i,
+                                            trace.values.begin() + i + trace.width));
+    }
     nodes.push_back({{"id", node.id},
                      {"type", node.descriptor().type},
                      {"live", node.live()},

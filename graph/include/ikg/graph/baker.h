@@ -15,18 +15,20 @@ struct BakeOptions {
   bool timing = false;  // measure the time spent in each node (NodeDiagnostics::nanoseconds)
 };
 
-// One scalar output (Float, Bool, Int) of a live node at every frame: a solver's diagnostics —
-// reached, distance, iterations, error — for the bake report.
+// One scalar or Vec3 output (Float, Bool, Int, Vec3) of a live node at every frame: a solver's
+// diagnostics — reached, distance, iterations, error — and the signals the quality report reads
+// (a FootPlant's contacts, targets and ground velocity).
 struct OutputTrace {
   int node = -1;    // index in CompiledGraph::nodes()
   int output = -1;  // index in the node's descriptor outputs
-  std::vector<float> values;  // per frame; Bool as 0/1
+  int width = 1;    // floats per frame: 1, or 3 for a Vec3 (x, y, z)
+  std::vector<float> values;  // frame-major, frames × width; Bool as 0/1
 };
 
 struct BakeResult {
   BakedClip clip;  // times and frames filled; the caller names it and says where it goes
   std::vector<NodeDiagnostics> nodes;  // per CompiledGraph::nodes() entry
-  std::vector<OutputTrace> traces;     // every scalar output of every live node, per frame
+  std::vector<OutputTrace> traces;     // every scalar and Vec3 output of every live node, per frame
   double seconds = 0.0;                // wall time of the frame loop
 };
 

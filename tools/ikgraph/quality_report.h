@@ -1,0 +1,103 @@
+// Motion-quality report of a bake: which feet, contacts and ground it measures on, the metrics of
+// the source and the baked clip (issue 6), as JSON and as a short before/after table.
+//
+// Where the feet come from, in order: `--feet` (or a spec's "feet"); the graph's first live
+// FootPlant node (its `feet` records; contacts are the runs of frames where its `contact_k` output
+// is 1, the ground velocity its `ground_velocity` / `output_velocity` outputs); the legs guessed
+// from the skeleton's shape. Without a FootPlant node, contacts are detected on the source clip and
+// the ground velocity is estimated on each clip. Both clips are measured on the same contacts.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "ikg/graph/baker.h"
+#include "ikg/graph/graph_file.h"
+#include "ikg/runtime/foot_contacts.h"
+#include "ikg/runtime/motion_metrics.h"
+
+namespace ikg::cli {
+
+struct ReportFoot {
+  int ankle = -1;  // the contact point: skate and float are measured here
+  int toe = -1;    // -1: none; tested for penetration with the ankle
+  MetricsLeg leg;  // hip, knee, ankle for the over-extension ratio; hip -1 when the chain is short
+};
+
+// "foot_l:toe_l,foot_r:toe_r" (the toe optional), names looked up in the skeleton. `what` names
+// the option or spec field in messages.
+Result<std::vector<ReportFoot>> parse_feet(std::string_view text, const Skeleton& skeleton,
+                                           const std::string& what);
+
+struct QualityInput {
+  const Skeleton* skeleton = nullptr;
+  const GraphFile* graph_file = nullptr;  // for the FootPlant node's feet and ground; may be null
+  const CompiledGraph* graph = nullptr;   // which nodes are live; may be null
+  std::span<const OutputTrace> traces;    // BakeResult::traces of the bake
+  std::span<const float> times;           // the baked frame times
+  std::span<const Transform> source_frames;  // the source sampled at `times`, frame-major
+  std::span<const Transform> baked_frames;   // the baked clip, frame-major
+  std::vector<ReportFoot> feet;           // given feet (--feet); empty: FootPlant, else guessed
+  std::string feet_label = "--feet";      // where given feet come from, for the report
+};
+
+// A foot's contact point per frame, for plots: height above the ground and horizontal speed in
+// the clip's ground frame.
+struct FootSeries {
+  std::vector<float> source_height, baked_height;
+  std::vector<float> source_speed, baked_speed;
+};
+
+struct QualityReport {
+  std::string feet_from;      // "--feet", "FootPlant node \"plant\"", "guessed from the skeleton"
+  std::string contacts_from;  // "FootPlant node \"plant\" contact_k", "detected on the source"
+  std::string velocity_from;  // "FootPlant node ... ground_velocity / output_velocity", "estimated"
+  std::string ground_from;    // the FootPlant's plane, or y = 0
+  std::vector<ReportFoot> feet;
+  std::vector<DetectedContact> contacts;  // a wrapping contact has last < first
+  bool looping = false;
+  MetricsGround source_ground, baked_ground;  // the same plane; velocities per clip
+  // The contact point's planted height per foot: its lowest height above the ground in the
+  // source. Float is measured above it (an ankle stands some centimetres above the sole).
+  std::vector<float> planted_height;
+  MotionMetrics source, baked;
+  std::vector<FootSeries> series;  // per foot
+};
+
+Result<QualityReport> compute_quality_report(const QualityInput& input);
+
+// A bake measured: the source sampled at the baked frame times, and the report.
+struct MeasuredBake {
+  std::vector<Transform> source_frames;
+  QualityReport report;
+};
+
+// Samples `source` at the baked times and measures it against `baked.clip.frames` (the graph's
+// skeleton; `file` is the graph's file, for its FootPlant node).
+Result<MeasuredBake> measure_bake(const Clip& source, const CompiledGraph& graph,
+                                  const GraphFile* file, const BakeResult& baked,
+                                  std::vector<ReportFoot> feet, std::string feet_label = "--feet");
+
+// The metrics `ikgraph test` can bound and the report prints, by name (snake_case, as in the JSON).
+struct MetricInfo {
+  const char* name;
+  const char* units;  // "m", "rad", "rad/s^2", "1"
+  const char* label;  // for the table and the page
+};
+std::span<const MetricInfo> metric_list();
+// The value of a named metric, or nullopt for an unknown name.
+std::optional<double> metric_value(const MotionMetrics& metrics, std::string_view name);
+// The largest skate of one contact, metres (0 without contacts).
+float max_contact_skate(const MotionMetrics& metrics);
+
+// {"feet_from", "feet", "contacts", "ground", "source", "baked", ...}; joints by name.
+nlohmann::ordered_json quality_json(const QualityReport& report, const Skeleton& skeleton);
+
+// A few lines: metric, source, baked; preceded by a line on the feet, contacts and ground speed.
+std::string quality_table(const QualityReport& report, const Skeleton& skeleton);
+
+}  // namespace ikg::cli
