@@ -149,6 +149,16 @@ class GraphCompiler::Binder final : public NodeCompileContext {
     assert(i >= 0 && "constant(): not an input of this node");
     return work_.inputs[i].source == Source::link ? nullptr : &work_.inputs[i].value;
   }
+  bool param_given(std::string_view param) const override {
+    const int i = descriptor().find_param(param);
+    assert(i >= 0 && "param_given(): not a parameter of this node");
+    return work_.params[i].source != Source::default_value;
+  }
+  std::filesystem::path resolve(std::string_view path) const override {
+    const std::filesystem::path p(path);
+    if (p.empty() || p.is_absolute() || c_.file_.folder.empty()) return p;
+    return c_.file_.folder / p;
+  }
   void error(std::string_view field, std::string_view message) override {
     c_.error(node_, field, message);
   }

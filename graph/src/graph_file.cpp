@@ -158,7 +158,9 @@ Result<GraphFile> load_graph(const std::filesystem::path& path) {
   std::ostringstream text;
   text << file.rdbuf();
   if (!file && !file.eof()) return Error{path.string() + ": cannot read the graph file"};
-  return parse_graph(text.str(), path.string());
+  Result<GraphFile> graph = parse_graph(text.str(), path.string());
+  if (graph) graph->folder = path.parent_path();
+  return graph;
 }
 
 }  // namespace ikg

@@ -39,6 +39,9 @@ struct NodeSpec {
 // derived from a graph (errors, schedule, DOT) is the same byte for byte on every run.
 struct GraphFile {
   std::string name;  // how messages name the file: the path as given, or a caller's label
+  // What relative paths inside the file (a heightfield, say) are relative to: the file's folder
+  // when loaded from disk; empty for in-memory graphs, which resolve against the current folder.
+  std::filesystem::path folder;
   int version = graph_format_version;
   std::string doc;
   std::vector<NodeSpec> nodes;

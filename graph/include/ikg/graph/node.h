@@ -3,6 +3,7 @@
 
 #include <cassert>
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <span>
 #include <string>
@@ -185,6 +186,13 @@ class NodeCompileContext {
   virtual bool given(std::string_view input) const = 0;
   // An unlinked input's constant (bound: Bone and Enum as indices); nullptr when linked.
   virtual const PinValue* constant(std::string_view input) const = 0;
+  // Whether the file gives the parameter rather than leaving its default (for parameters that
+  // override values from elsewhere, such as a heightfield file's placement).
+  virtual bool param_given(std::string_view param) const = 0;
+  // A path written in the graph file, made usable: relative paths are relative to the graph file's
+  // folder (GraphFile::folder), or to the current folder for in-memory graphs; absolute paths and
+  // empty strings come back unchanged.
+  virtual std::filesystem::path resolve(std::string_view path) const = 0;
 
   // Reports "FILE: nodes.ID.FIELD: MESSAGE" (just "nodes.ID" when field is empty).
   virtual void error(std::string_view field, std::string_view message) = 0;
