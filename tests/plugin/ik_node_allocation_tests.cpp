@@ -20,7 +20,12 @@ std::atomic<long>& allocations = ikg::test::allocation_count();
 namespace ikg {
 namespace {
 
-TEST_CASE("TwoBoneIK, FABRIK, CCDIK and FullBodyIK frames allocate nothing", "[plugin][ik_node_allocation]") {
+TEST_CASE("TwoBoneIK, FABRIK, CCDIK, FullBodyIK and Ground frames allocate nothing", "[plugin][ik_node_allocation]") {
+  // The Ground node samples a heightfield read at compile; CCDIK's target is the point on it.
+  test::TempDir dir("ikg-alloc");
+  Heightfield field{.width = 3, .height = 3, .heights = {0, 0.1f, 0, 0.2f, 0.3f, 0.1f, 0, 0.05f, 0},
+                    .origin = Vec2(-0.5f, 0.0f), .size = Vec2(1.0f, 1.0f)};
+  REQUIRE(write_heightfield(dir / "ground.exr", field).ok());
   NodeRegistry registry;
   register_core_nodes(registry);
   REQUIRE(ik::register_ik_nodes(registry).ok());
@@ -36,8 +41,11 @@ TEST_CASE("TwoBoneIK, FABRIK, CCDIK and FullBodyIK frames allocate nothing", "[p
                 "alpha": 0.7},
       "leg_r": {"type": "FABRIK", "pose": "@leg_l", "root": "thigh_r", "tip": "foot_r",
                 "target": [-0.1, 0.3, 0.4], "tolerance": 1e-5, "max_iterations": 50},
+      "ground": {"type": "Ground", "ground": "heightfield", "heightfield": ")" +
+                                                      (dir / "ground.exr").generic_string() + R"(",
+                 "point": [-0.1, 0.3, 0.45]},
       "leg_r2": {"type": "CCDIK", "pose": "@leg_r", "root": "thigh_r", "tip": "foot_r",
-                 "target": [-0.1, 0.3, 0.45], "alpha": 0.5},
+                 "target": "@ground.projected", "alpha": 0.5},
       "body": {"type": "FullBodyIK", "pose": "@leg_r2", "bone_1": "foot_l", "target_1": [0.1, 0.2, 0.1],
                "align_weight_1": 1, "bone_2": "foot_r", "target_2": [-0.1, 0.25, 0.2],
                "rotation_weight_2": 0.5, "temporal_weight": 0.1, "balance_weight": 1, "root": "free",
@@ -61,7 +69,7 @@ TEST_CASE("TwoBoneIK, FABRIK, CCDIK and FullBodyIK frames allocate nothing", "[p
   }
   armed = false;
   CHECK(allocations.load() == 0);
-  for (const char* id : {"leg_l", "leg_r", "leg_r2", "body"})
+  for (const char* id : {"leg_l", "leg_r", "ground", "leg_r2", "body"})
     CHECK(instance.diagnostics()[graph->find_node(id)].frames_evaluated == 31);
 
   // The counter counts (so the check above can fail).
