@@ -14,3 +14,13 @@ add_custom_command(OUTPUT ${IKG_SAMPLE_CHARACTER}
   DEPENDS ikg_make_walker
   COMMENT "Generating the sample character walker.glb")
 add_custom_target(ikg_sample_character ALL DEPENDS ${IKG_SAMPLE_CHARACTER})
+
+# The terrain sample's heightfield (a slope and steps along the walker's path), generated the same way.
+add_executable(ikg_make_terrain terrain/make_terrain.cpp)
+target_link_libraries(ikg_make_terrain PRIVATE ikg::runtime)
+set(IKG_SAMPLE_TERRAIN ${PROJECT_BINARY_DIR}/samples/terrain.exr)
+add_custom_command(OUTPUT ${IKG_SAMPLE_TERRAIN}
+  COMMAND ikg_make_terrain ${IKG_SAMPLE_TERRAIN}
+  DEPENDS ikg_make_terrain
+  COMMENT "Generating the terrain sample's heightfield terrain.exr")
+add_custom_target(ikg_sample_terrain ALL DEPENDS ${IKG_SAMPLE_TERRAIN})

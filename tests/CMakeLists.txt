@@ -34,6 +34,8 @@ ikg_add_test_suite(tools)
 ikg_add_test_suite(samples)
 # The samples tests run the character generator itself to check that its output is reproducible.
 target_compile_definitions(ikg_samples_tests PRIVATE IKG_MAKE_WALKER_EXE="$<TARGET_FILE:ikg_make_walker>")
+target_compile_definitions(ikg_samples_tests PRIVATE IKG_MAKE_TERRAIN_EXE="$<TARGET_FILE:ikg_make_terrain>")
+add_dependencies(ikg_samples_tests ikg_sample_terrain)
 ikg_add_test_suite(graph ikg::graph ikg_test_allocations)
 ikg_add_test_suite(plugin ikg::ik_solvers ikg::ik ikg_test_allocations)
 add_subdirectory(fixtures)
