@@ -67,6 +67,8 @@ class GroundNode final : public Node {
 
 }  // namespace
 
-Status register_ground(NodeRegistry& registry) { return registry.add<GroundNode>(module_name); }
+Status register_ground(NodeRegistry& registry) {
+  return registry.add<GroundNode>(module_name);
+}
 
 }  // namespace ikg::ik::nodes

@@ -85,15 +85,16 @@ Result<Ground> compile_ground(NodeCompileContext& ctx, std::string_view prefix) 
   };
   const std::string height = named(prefix, "height"), normal = named(prefix, "normal"),
                     heightfield = named(prefix, "heightfield");
-  const char* overrides[6] = {"origin_x", "origin_z", "size_x", "size_z", "height_scale",
-                              "height_offset"};
+  const char* overrides[6] = {"origin_x", "origin_z",     "size_x",
+                              "size_z",   "height_scale", "height_offset"};
   const std::int32_t kind = ctx.param<PinType::enum_>("ground");
 
   if (kind == plane_kind) {
     // Heightfield settings on a plane are a mistake (a forgotten "ground": "heightfield"), not
     // something to ignore silently.
     if (ctx.param_given(heightfield))
-      report(heightfield, "ground is \"plane\": set \"ground\": \"heightfield\" to use a heightfield");
+      report(heightfield,
+             "ground is \"plane\": set \"ground\": \"heightfield\" to use a heightfield");
     for (const char* o : overrides)
       if (ctx.param_given(named(prefix, o)))
         report(named(prefix, o), "only for \"ground\": \"heightfield\" (ground is \"plane\")");

@@ -18,7 +18,8 @@ constexpr float kMinNormalY = 1e-3f;
 // from the origin would otherwise overflow, and inf - inf is NaN.
 float to_finite_float(double v) {
   if (!(v == v)) return 0.0f;  // only reachable from NaN input
-  return static_cast<float>(std::clamp(v, -static_cast<double>(kMaxFloat), static_cast<double>(kMaxFloat)));
+  return static_cast<float>(
+      std::clamp(v, -static_cast<double>(kMaxFloat), static_cast<double>(kMaxFloat)));
 }
 
 // A texel coordinate clamped to [0, last]; NaN maps to 0 so that the index cast stays defined.
@@ -121,8 +122,8 @@ Result<Ground> Ground::heightfield(Heightfield field) {
   Ground g;
   g.kind_ = Kind::heightfield;
   const Vec2 step = field.spacing();
-  g.inverse_spacing_ = Vec2(field.width > 1 ? 1.0f / step.x() : 0.0f,
-                            field.height > 1 ? 1.0f / step.y() : 0.0f);
+  g.inverse_spacing_ =
+      Vec2(field.width > 1 ? 1.0f / step.x() : 0.0f, field.height > 1 ? 1.0f / step.y() : 0.0f);
   g.field_ = std::move(field);
   return g;
 }

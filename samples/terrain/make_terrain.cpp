@@ -17,7 +17,7 @@ namespace {
 // 1 cm texels: a step's edge becomes a ramp one texel (1 cm) wide, narrower than any foot. Every
 // position below is a whole number of centimetres, so each texel's region is decided in integers.
 constexpr int kTexelCm = 1;
-constexpr int kMinXCm = -60, kMaxXCm = 60;   // 1.2 m across the walker's path (feet at x = ±0.09)
+constexpr int kMinXCm = -60, kMaxXCm = 60;    // 1.2 m across the walker's path (feet at x = ±0.09)
 constexpr int kMinZCm = -100, kMaxZCm = 600;  // 1 m of run-up behind the start, 6 m ahead
 constexpr int kSlopeStartCm = 0, kSlopeEndCm = 200;  // 10° up from the walker's start, 2 m long
 constexpr double kSlopeDegrees = 10.0;

@@ -27,7 +27,10 @@ class PathProbe final : public Node {
         .type = "PathProbe",
         .category = "Test",
         .doc = "Test node: resolves its path parameter",
-        .inputs = {{.name = "v", .type = PinType::vec3, .default_value = Vec3(Vec3::Zero()), .doc = "in"}},
+        .inputs = {{.name = "v",
+                    .type = PinType::vec3,
+                    .default_value = Vec3(Vec3::Zero()),
+                    .doc = "in"}},
         .outputs = {{.name = "value", .type = PinType::vec3, .doc = "out"}},
         .params = {{.name = "path",
                     .type = PinType::string,
@@ -72,7 +75,8 @@ TEST_CASE("a graph file's relative paths resolve against its folder", "[graph]")
   fs::create_directories(dir / "graphs");
   write_file(dir / "graphs" / "g.json", graph_with(R"(, "path": "../terrain/t.exr")"));
   seen = {};
-  auto graph = compile_file(dir / "graphs" / "g.json", CompileTarget{&skeleton, clips}, probe_registry());
+  auto graph =
+      compile_file(dir / "graphs" / "g.json", CompileTarget{&skeleton, clips}, probe_registry());
   INFO((graph ? std::string() : graph.error().message));
   REQUIRE(graph.ok());
   CHECK(seen.resolved == dir / "graphs" / "../terrain/t.exr");
@@ -80,12 +84,16 @@ TEST_CASE("a graph file's relative paths resolve against its folder", "[graph]")
 
   // Absolute paths are kept as written.
   const fs::path absolute = dir / "elsewhere.exr";
-  write_file(dir / "graphs" / "abs.json", graph_with(R"(, "path": ")" + absolute.generic_string() + "\""));
-  REQUIRE(compile_file(dir / "graphs" / "abs.json", CompileTarget{&skeleton, clips}, probe_registry()).ok());
+  write_file(dir / "graphs" / "abs.json",
+             graph_with(R"(, "path": ")" + absolute.generic_string() + "\""));
+  REQUIRE(
+      compile_file(dir / "graphs" / "abs.json", CompileTarget{&skeleton, clips}, probe_registry())
+          .ok());
   CHECK(seen.resolved == absolute);
 }
 
-TEST_CASE("an in-memory graph resolves against the current folder; defaults are not given", "[graph]") {
+TEST_CASE("an in-memory graph resolves against the current folder; defaults are not given",
+          "[graph]") {
   const Skeleton skeleton = legs_skeleton();
   const std::vector<Clip> clips{make_clip(skeleton, "Walk", 1.0f, 0.5f)};
   seen = {};

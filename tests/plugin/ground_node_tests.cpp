@@ -38,8 +38,9 @@ Outputs evaluate(const CompiledGraphPtr& graph) {
   const int g = graph->find_node("g");
   REQUIRE(g >= 0);
   REQUIRE(graph->nodes()[g].live());
-  return {std::get<float>(instance.output_value(g, 0)), std::get<float>(instance.output_value(g, 3)),
-          std::get<Vec3>(instance.output_value(g, 1)), std::get<Vec3>(instance.output_value(g, 2))};
+  return {std::get<float>(instance.output_value(g, 0)),
+          std::get<float>(instance.output_value(g, 3)), std::get<Vec3>(instance.output_value(g, 1)),
+          std::get<Vec3>(instance.output_value(g, 2))};
 }
 
 // 5 x 4 texels of 0.25 m from (-0.5, 0) with a ramp along z: height = 0.1 * row, scaled by 2.
@@ -61,17 +62,21 @@ struct Fixture {
   std::vector<Clip> clips{test::make_clip(skeleton, "Walk", 1.0f, 0.5f)};
 };
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 }  // namespace
 
-TEST_CASE("Ground on a tilted plane: height, normal, projection, height above", "[plugin][ground_node]") {
+TEST_CASE("Ground on a tilted plane: height, normal, projection, height above",
+          "[plugin][ground_node]") {
   Fixture f;
   const Vec3 normal(0.1f, 1.0f, -0.2f);
   const Vec3 point(0.3f, 0.9f, 0.4f);
-  const Outputs o = evaluate(compile_ok(
-      graph_json(R"("height": 0.2, "normal": )" + vec_text(normal) + R"(, "point": )" + vec_text(point)),
-      f.skeleton, f.clips, ik_registry()));
+  const Outputs o =
+      evaluate(compile_ok(graph_json(R"("height": 0.2, "normal": )" + vec_text(normal) +
+                                     R"(, "point": )" + vec_text(point)),
+                          f.skeleton, f.clips, ik_registry()));
   const Vec3 n = normal.normalized();
   // The projection lies on the plane, straight below the point.
   CHECK(n.dot(o.projected) == Approx(0.2f).margin(1e-6));
@@ -82,7 +87,8 @@ TEST_CASE("Ground on a tilted plane: height, normal, projection, height above", 
   CHECK((o.normal - n).norm() < 1e-6f);
 
   // Defaults: the flat ground y = 0.
-  const Outputs flat = evaluate(compile_ok(graph_json(R"("point": [1, 0.5, 2])"), f.skeleton, f.clips, ik_registry()));
+  const Outputs flat = evaluate(
+      compile_ok(graph_json(R"("point": [1, 0.5, 2])"), f.skeleton, f.clips, ik_registry()));
   CHECK(flat.height == 0.0f);
   CHECK(flat.above == 0.5f);
   CHECK(flat.normal == Vec3::UnitY());
@@ -96,7 +102,8 @@ TEST_CASE("Ground on a heightfield file, relative to the graph file, with placem
   REQUIRE(write_heightfield(dir / "graphs" / "terrain" / "ramp.exr", ramp_field()).ok());
   auto compile_at = [&](const std::string& fields) {
     test::write_file(dir / "graphs" / "g.json", graph_json(fields));
-    auto graph = compile_file(dir / "graphs" / "g.json", CompileTarget{&f.skeleton, f.clips}, ik_registry());
+    auto graph =
+        compile_file(dir / "graphs" / "g.json", CompileTarget{&f.skeleton, f.clips}, ik_registry());
     INFO((graph ? std::string() : graph.error().message));
     REQUIRE(graph.ok());
     return *graph;
@@ -113,7 +120,8 @@ TEST_CASE("Ground on a heightfield file, relative to the graph file, with placem
 
   // Overrides replace the file's placement: 0.5 m texels along z, no scale, no offset.
   const Outputs moved = evaluate(compile_at(
-      field + R"(, "size_z": 1.5, "height_scale": 1, "height_offset": 0, "origin_x": 5, "point": [0.1, 1.0, 0.75])"));
+      field +
+      R"(, "size_z": 1.5, "height_scale": 1, "height_offset": 0, "origin_x": 5, "point": [0.1, 1.0, 0.75])"));
   CHECK(moved.height == Approx(0.15f).margin(1e-6));
   CHECK((moved.normal - Vec3(0, 1, -0.2f).normalized()).norm() < 1e-6f);
 }
@@ -124,7 +132,8 @@ TEST_CASE("Ground compile errors name the parameter", "[plugin][ground_node]") {
   REQUIRE(write_heightfield(dir / "ramp.exr", ramp_field()).ok());
   const std::string ramp = R"("heightfield": ")" + (dir / "ramp.exr").generic_string() + "\"";
   auto single = [&](const std::string& fields, const std::string& where, const std::string& what) {
-    const auto lines = compile_errors(graph_json(fields), f.skeleton, f.clips, ik_registry(), "terrain.json");
+    const auto lines =
+        compile_errors(graph_json(fields), f.skeleton, f.clips, ik_registry(), "terrain.json");
     CAPTURE(lines);
     REQUIRE(lines.size() == 1);
     CHECK(lines[0].rfind("terrain.json: nodes.g." + where + ": ", 0) == 0);
@@ -133,18 +142,22 @@ TEST_CASE("Ground compile errors name the parameter", "[plugin][ground_node]") {
   single(R"("normal": [1, 0, 0])", "normal", "must point up");
   single(R"("normal": [0, 0, 0])", "normal", "no direction");
   single(R"("ground": "heightfield")", "heightfield", "name the .exr file");
-  single(R"("ground": "heightfield", "heightfield": "no/such.exr")", "heightfield", "no/such.exr: no such file");
+  single(R"("ground": "heightfield", "heightfield": "no/such.exr")", "heightfield",
+         "no/such.exr: no such file");
   single(R"("heightfield": "t.exr")", "heightfield", "set \"ground\": \"heightfield\"");
   single(R"("size_x": 2)", "size_x", "only for \"ground\": \"heightfield\"");
-  single(R"("ground": "heightfield", "height": 1, )" + ramp, "height", "only for \"ground\": \"plane\"");
-  single(R"("ground": "heightfield", "normal": [0, 1, 0], )" + ramp, "normal", "only for \"ground\": \"plane\"");
+  single(R"("ground": "heightfield", "height": 1, )" + ramp, "height",
+         "only for \"ground\": \"plane\"");
+  single(R"("ground": "heightfield", "normal": [0, 1, 0], )" + ramp, "normal",
+         "only for \"ground\": \"plane\"");
   single(R"("ground": "hills")", "ground", "hills");
   single(R"("ground": "heightfield", "heightfield": "t.exr", "size_z": 0)", "size_z", "");
 
   // A file that is not a heightfield: the message names the parameter and the file.
   test::write_file(dir / "t.exr", "not an exr");
   const std::string path = (dir / "t.exr").generic_string();
-  single(R"("ground": "heightfield", "heightfield": ")" + path + "\"", "heightfield", path + ": cannot read");
+  single(R"("ground": "heightfield", "heightfield": ")" + path + "\"", "heightfield",
+         path + ": cannot read");
 }
 
 }  // namespace ikg

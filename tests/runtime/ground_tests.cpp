@@ -1,5 +1,5 @@
-// Ground: plane and bilinear heightfield heights and normals, clamping, no NaN; heightfield EXR round
-// trips and one-line errors for bad files.
+// Ground: plane and bilinear heightfield heights and normals, clamping, no NaN; heightfield EXR
+// round trips and one-line errors for bad files.
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
@@ -63,7 +63,8 @@ void patch(const fs::path& path, const std::string& after, const std::string& fi
 TEST_CASE("a tilted plane holds the points with dot(n, p) = height", "[runtime][ground]") {
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(-5.0f, 5.0f);
-  for (const Vec3& normal : {Vec3(0, 1, 0), Vec3(0.2f, 1, -0.1f), Vec3(-0.5f, 0.4f, 0.3f), Vec3(0, 2, 0)}) {
+  for (const Vec3& normal :
+       {Vec3(0, 1, 0), Vec3(0.2f, 1, -0.1f), Vec3(-0.5f, 0.4f, 0.3f), Vec3(0, 2, 0)}) {
     const Vec3 n = normal.normalized();
     const Ground g = Ground::plane(0.3f, normal);
     CHECK(g.kind() == Ground::Kind::plane);
@@ -98,18 +99,21 @@ TEST_CASE("a heightfield is exact at texel centres and bilinear between", "[runt
   std::mt19937 rng(12);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
   for (int i = 0; i < 200; ++i) {
-    const int c = static_cast<int>(u(rng) * (f.width - 1)), r = static_cast<int>(u(rng) * (f.height - 1));
+    const int c = static_cast<int>(u(rng) * (f.width - 1)),
+              r = static_cast<int>(u(rng) * (f.height - 1));
     const double a = u(rng), b = u(rng);
     const float x = f.origin.x() + static_cast<float>((c + a) * step.x());
     const float z = f.origin.y() + static_cast<float>((r + b) * step.y());
     // The bilinear blend of the cell's corners, weighted by (1-a, a) x (1-b, b).
-    const double expected = (1 - a) * (1 - b) * texel_height(f, c, r) + a * (1 - b) * texel_height(f, c + 1, r) +
-                            (1 - a) * b * texel_height(f, c, r + 1) + a * b * texel_height(f, c + 1, r + 1);
+    const double expected =
+        (1 - a) * (1 - b) * texel_height(f, c, r) + a * (1 - b) * texel_height(f, c + 1, r) +
+        (1 - a) * b * texel_height(f, c, r + 1) + a * b * texel_height(f, c + 1, r + 1);
     CHECK(ground->height_at(x, z) == Approx(expected).margin(2e-5));
   }
 }
 
-TEST_CASE("heightfield normals are the finite-difference gradient of height_at", "[runtime][ground]") {
+TEST_CASE("heightfield normals are the finite-difference gradient of height_at",
+          "[runtime][ground]") {
   const Heightfield f = random_field(9, 6, 21);
   auto ground = Ground::heightfield(f);
   REQUIRE(ground.ok());
@@ -130,7 +134,8 @@ TEST_CASE("heightfield normals are the finite-difference gradient of height_at",
   }
 }
 
-TEST_CASE("outside its extent a heightfield continues its border texels flat", "[runtime][ground]") {
+TEST_CASE("outside its extent a heightfield continues its border texels flat",
+          "[runtime][ground]") {
   const Heightfield f = random_field(5, 4, 31);
   auto ground = Ground::heightfield(f);
   REQUIRE(ground.ok());
@@ -139,10 +144,12 @@ TEST_CASE("outside its extent a heightfield continues its border texels flat", "
   for (int r = 0; r < f.height; ++r) {
     const float z = f.origin.y() + r * step.y();
     CHECK(ground->height_at(f.origin.x() - 3.0f, z) == Approx(texel_height(f, 0, r)).margin(1e-6));
-    CHECK(ground->height_at(x_last + 10.0f, z) == Approx(texel_height(f, f.width - 1, r)).margin(1e-6));
+    CHECK(ground->height_at(x_last + 10.0f, z) ==
+          Approx(texel_height(f, f.width - 1, r)).margin(1e-6));
   }
   CHECK(ground->height_at(-100, -100) == Approx(texel_height(f, 0, 0)).margin(1e-6));
-  CHECK(ground->height_at(100, 100) == Approx(texel_height(f, f.width - 1, f.height - 1)).margin(1e-6));
+  CHECK(ground->height_at(100, 100) ==
+        Approx(texel_height(f, f.width - 1, f.height - 1)).margin(1e-6));
   // Flat along a clamped axis, sloped along the other: the normal follows height_at.
   const float z_mid = f.origin.y() + 1.5f * step.y();
   const Vec3 n = ground->normal_at(x_last + 1.0f, z_mid);
@@ -236,8 +243,8 @@ TEST_CASE("a heightfield EXR without placement attributes takes the documented d
   Heightfield f = random_field(4, 3, 71);
   REQUIRE(ikg::write_heightfield(path, f).ok());
   // Renaming the attributes hides them from the reader without changing the header's layout.
-  for (const char* name : {"ikg.heightfield.origin", "ikg.heightfield.size", "ikg.heightfield.scale",
-                           "ikg.heightfield.offset"}) {
+  for (const char* name : {"ikg.heightfield.origin", "ikg.heightfield.size",
+                           "ikg.heightfield.scale", "ikg.heightfield.offset"}) {
     std::string renamed = name;
     renamed[0] = 'x';
     patch(path, "", name, renamed);
@@ -269,7 +276,8 @@ TEST_CASE("bad heightfield files: one line naming the file", "[runtime][ground][
   // An unsigned-integer channel: the chlist's pixel type of "Y" (FLOAT = 2) patched to UINT (0).
   const fs::path uint_file = dir / "uint.exr";
   REQUIRE(ikg::write_heightfield(uint_file, random_field(3, 3, 81)).ok());
-  patch(uint_file, std::string("chlist\0", 7), std::string("Y\0\x02", 3), std::string("Y\0\x00", 3));
+  patch(uint_file, std::string("chlist\0", 7), std::string("Y\0\x02", 3),
+        std::string("Y\0\x00", 3));
   expect_error(uint_file, "channels.Y: unsigned integer");
 
   // Several channels, none of them a height: an animation texture's RGBA with R renamed S (the

@@ -15,7 +15,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path terrain_file() { return fs::path(IKG_SAMPLE_DIR) / "terrain.exr"; }
+fs::path terrain_file() {
+  return fs::path(IKG_SAMPLE_DIR) / "terrain.exr";
+}
 
 ikg::Ground terrain() {
   auto field = ikg::read_heightfield(terrain_file());
@@ -40,7 +42,8 @@ TEST_CASE("terrain.exr: 1 cm texels over x in [-0.6, 0.6], z in [-1, 6]", "[samp
   CHECK(f.offset == 0.0f);
 }
 
-TEST_CASE("terrain.exr: flat run-up, 10 degree slope, plateau, five 5 cm steps", "[samples][terrain]") {
+TEST_CASE("terrain.exr: flat run-up, 10 degree slope, plateau, five 5 cm steps",
+          "[samples][terrain]") {
   const ikg::Ground g = terrain();
   const double slope = std::tan(10.0 * std::numbers::pi / 180.0);
   const float top = static_cast<float>(2.0 * slope);
@@ -59,7 +62,8 @@ TEST_CASE("terrain.exr: flat run-up, 10 degree slope, plateau, five 5 cm steps",
     // Plateau from z = 2 to 3.
     CHECK(g.height_at(x, 2.5f) == Approx(top).margin(1e-6));
     CHECK(g.normal_at(x, 2.5f) == ikg::Vec3::UnitY());
-    // Steps: risers at z = 3.0, 3.6, ... 5.4, each a 1 cm ramp ending at the riser's z; treads flat.
+    // Steps: risers at z = 3.0, 3.6, ... 5.4, each a 1 cm ramp ending at the riser's z; treads
+    // flat.
     for (int k = 0; k < 5; ++k) {
       const float riser = 3.0f + 0.6f * k;
       CHECK(g.height_at(x, riser - 0.02f) == Approx(top + 0.05f * k).margin(1e-6));

@@ -2,9 +2,8 @@
 // Layout, placement and sampling rules: docs/ground.md.
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "ikg/runtime/math.h"
 #include "ikg/runtime/result.h"
