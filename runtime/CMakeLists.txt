@@ -2,6 +2,7 @@
 add_library(ikg_runtime STATIC
   src/clip.cpp
   src/exr.cpp
+  src/foot_contacts.cpp
   src/forward_kinematics.cpp
   src/ground.cpp
   src/gltf.cpp

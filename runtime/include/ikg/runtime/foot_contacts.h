@@ -15,16 +15,20 @@
 
 namespace ikg {
 
-// When a foot counts as planted. A foot is planted at a frame when every one of its points is
-// low (height above the ground, measured from the lowest height that point reaches over the clip,
-// at most max_height: so an ankle 8 cm above the sole needs no setting) and its first point, the
-// contact point, is slow (horizontal speed in the ground frame at most max_speed). Once planted,
-// it stays planted until height or speed exceeds (1 + hysteresis) × its threshold.
+// When a foot counts as planted. A foot is planted at a frame when its first point, the contact
+// point (the ankle: the joint foot planting holds), is low — its height above the ground,
+// measured from the lowest height it reaches over the clip, is at most max_height, so an ankle
+// 8 cm above the sole needs no setting — and slow: its horizontal speed in the ground frame is at
+// most max_speed. Once planted, it stays planted until height or speed exceeds
+// (1 + hysteresis) × its threshold. The foot's other points (toes) do not take part: a heel-off
+// is still a contact of the ankle until the ankle leaves.
 struct ContactDetectionSettings {
   float max_height = 0.04f;    // metres above the point's lowest height in the clip; > 0
   float max_speed = 0.35f;     // metres per second, horizontal, ground frame; > 0
   float hysteresis = 0.5f;     // >= 0
-  float min_duration = 0.1f;   // seconds; shorter contacts are dropped; >= 0
+  // Seconds; shorter contacts are dropped, except those cut by the ends of a clip that does not
+  // loop (they may be longer than what is seen). >= 0
+  float min_duration = 0.1f;
   float max_gap = 0.05f;       // seconds; a shorter gap between two contacts of a foot is closed
 };
 
