@@ -14,6 +14,7 @@ add_executable(ikgraph
   commands/bake.cpp
   commands/test.cpp
   graph_job.cpp
+  reduce.cpp
 )
 target_include_directories(ikgraph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ikgraph PRIVATE ikgraph_report ikg::runtime ikg::graph CLI11::CLI11 nlohmann_json::nlohmann_json)
