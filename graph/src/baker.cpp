@@ -71,7 +71,10 @@ BakeResult bake(const CompiledGraphPtr& graph, const Clip& clip, const BakeOptio
     }
     previous.local = output.local;  // same sizes: no allocation
     previous.model = output.model;
+    // Batches keep the shared counter's cache line from bouncing between threads every frame.
+    if (options.frames_done && (f + 1) % 32 == 0) options.frames_done->fetch_add(32);
   }
+  if (options.frames_done) options.frames_done->fetch_add(frame_count % 32);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   if (frame_count > 1) {
@@ -87,6 +90,8 @@ BakeResult bake(const CompiledGraphPtr& graph, const Clip& clip, const BakeOptio
     // motion) keeps the graph's last frame except where only carried state drifted.
     bool source_loops = true;
     for (int j = 0; j < joints; ++j) source_loops = source_loops && same(first[j], last[j]);
+    // A node that turns the loop into root motion (FootPlant's root_motion output) travels.
+    for (int n : graph->schedule()) source_loops = source_loops && !graph->nodes()[n].node->travels();
     for (int j = 0; j < joints; ++j)
       if (same(first[j], last[j]) && (source_loops || drifted(baked_first[j], baked_last[j])))
         baked_last[j] = baked_first[j];

@@ -295,9 +295,15 @@ Result<Vec3> estimate_ground_velocity(const ContactDetectionInput& in) {
     const std::size_t h = x.size() / 2;
     return x.size() % 2 ? x[h] : 0.5f * (x[h - 1] + x[h]);
   };
-  const Vec3 v = median(a) * e1 + median(b) * e2;
-  if (!(v.norm() >= 0.05f)) return Vec3(Vec3::Zero());
-  return v;
+  const Vec3 stance = median(a) * e1 + median(b) * e2;
+  // The feet's mean travel over the clip is the body's: a walk in place has none, a root-motion
+  // walk travels at its walking speed while its stance feet stand (or slide a little).
+  Vec3 travel = Vec3::Zero();
+  const float duration = in.times[idx(n - 1)] - in.times[0];
+  for (const auto& p : t.points) travel += t.plane.horizontal(p.back() - p.front());
+  travel /= static_cast<float>(t.points.size()) * duration;
+  if (travel.norm() >= 0.5f * (stance - travel).norm()) return Vec3(Vec3::Zero());
+  return stance;
 }
 
 std::vector<FootContact> metrics_contacts(std::span<const DetectedContact> contacts,

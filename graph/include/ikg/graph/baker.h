@@ -1,6 +1,8 @@
 // Baker: evaluates a compiled graph at every frame of a clip and keeps the poses as a BakedClip.
 #pragma once
 
+#include <atomic>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -13,6 +15,8 @@ namespace ikg {
 struct BakeOptions {
   float fps = 0.0f;     // frames per second; 0: the clip's own key rate (key_rate()), else 30
   bool timing = false;  // measure the time spent in each node (NodeDiagnostics::nanoseconds)
+  // When set, finished frames are added to it in batches (for a progress bar on another thread).
+  std::atomic<std::size_t>* frames_done = nullptr;
 };
 
 // One scalar or Vec3 output (Float, Bool, Int, Vec3) of a live node at every frame: a solver's
@@ -41,7 +45,8 @@ struct BakeResult {
 // frame (warm starts, temporal terms) cannot open a seam. When they do not (root motion), this is
 // done only for joints whose source agrees and whose baked poses differ by drift alone (1e-3 rad,
 // 1e-4 relative): a larger difference is the graph's doing (a foot held on a fixed target while
-// the root travels away) and is kept.
+// the root travels away) and is kept. A graph with a node that travels() (it turns an in-place
+// loop into root motion) is treated as a travelling source.
 BakeResult bake(const CompiledGraphPtr& graph, const Clip& clip, const BakeOptions& options);
 
 }  // namespace ikg

@@ -229,6 +229,10 @@ class Node {
   // One frame: read inputs, write outputs. Allocates nothing, throws nothing; a frame the node
   // cannot do is a pass-through with a reason (ctx.pass_through()).
   virtual void evaluate(EvalContext& ctx, NodeState* state) const noexcept = 0;
+
+  // Whether the node's output travels where its input loops: it turns an in-place clip into root
+  // motion. The baker then keeps the graph's last frame instead of closing the loop seam (bake()).
+  virtual bool travels() const { return false; }
 };
 
 // Creates an uncompiled node of one type; a plain function pointer so that plugins can hand

@@ -56,10 +56,11 @@ struct ContactDetectionInput {
 Result<std::vector<DetectedContact>> detect_foot_contacts(const ContactDetectionInput& input);
 
 // The velocity of the ground frame (MetricsGround::velocity) of a clip, in model space, m/s,
-// horizontal: the median over frames of the horizontal velocity of the lowest foot's contact
-// point. A root-motion clip, whose stance feet stand still, gives zero (speeds below 0.05 m/s
-// are snapped to zero); an in-place clip, whose stance feet slide backwards, gives that sliding
-// velocity. input.ground.velocity is ignored.
+// horizontal. An in-place clip, whose stance feet slide backwards under a body that stays put,
+// gives that sliding velocity: the median over frames of the horizontal velocity of the lowest
+// foot's contact point. A root-motion clip gives zero: its body (the feet's mean travel over the
+// clip) moves at least half as fast as the stance feet move relative to it, however much the
+// stance feet slide. input.ground.velocity is ignored.
 Result<Vec3> estimate_ground_velocity(const ContactDetectionInput& input);
 
 // Contacts as motion_metrics.h takes them: a wrapping contact becomes its two parts (first..end,

@@ -1,0 +1,384 @@
+#include "foot_plan.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "ikg/runtime/forward_kinematics.h"
+#include "ikg/runtime/sampling.h"
+
+namespace ikg::ik::nodes {
+namespace {
+
+std::size_t idx(int i) {
+  return static_cast<std::size_t>(i);
+}
+
+// Seconds from a forwards to b, wrapping over the seam of a loop of `period` seconds.
+float forward(float a, float b, float period, bool looping) {
+  float d = b - a;
+  if (looping && period > 0.0f) {
+    d = std::fmod(d, period);
+    if (d < 0.0f) d += period;
+  }
+  return d;
+}
+
+bool inside(const PlannedContact& c, float t) {
+  return c.end >= c.start ? (t >= c.start && t <= c.end) : (t >= c.start || t <= c.end);
+}
+
+}  // namespace
+
+Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span<const int> feet,
+                           std::span<const GivenContact> given, const FootPlanSettings& settings) {
+  const int joints = skeleton.joint_count();
+  const float rate = key_rate(clip);
+  std::vector<float> times = frame_times(clip, rate > 0.0f ? rate : 30.0f);
+  if (times.size() < 2) {
+    times = {0.0f, 1.0f / 30.0f};  // a single pose: one still frame
+  }
+  const int n = static_cast<int>(times.size());
+  std::vector<Transform> frames(idx(n) * idx(joints));
+  SamplingCache cache;
+  for (int f = 0; f < n; ++f)
+    sample(clip, skeleton, times[idx(f)], cache,
+           std::span<Transform>(frames).subspan(idx(f) * idx(joints), idx(joints)));
+
+  FootPlan plan;
+  plan.start_time = times.front();
+  plan.period = times.back() - times.front();
+  plan.looping = frames_loop(frames, joints);
+
+  ContactDetectionInput in;
+  in.skeleton = &skeleton;
+  in.frames = frames;
+  in.times = times;
+  in.looping = plan.looping;
+  in.ground.height = settings.source_ground;
+  in.settings = settings.detection;
+  for (int joint : feet) in.feet.push_back(MetricsFoot{{BonePoint{joint, Vec3::Zero()}}});
+
+  switch (settings.motion) {
+    case GroundMotion::automatic: {
+      auto v = estimate_ground_velocity(in);
+      if (!v) return v.error();
+      plan.velocity = *v;
+      break;
+    }
+    case GroundMotion::none:
+      break;
+    case GroundMotion::given:
+      plan.velocity = Vec3(settings.velocity.x(), 0.0f, settings.velocity.z());
+      break;
+  }
+  in.ground.velocity = plan.velocity;
+
+  std::vector<DetectedContact> detected;
+  auto found = detect_foot_contacts(in);
+  if (!found) return found.error();
+  // Feet with contacts written in the graph take those instead.
+  for (const DetectedContact& c : *found) {
+    const bool written = std::any_of(given.begin(), given.end(),
+                                     [&](const GivenContact& g) { return g.foot == c.foot; });
+    if (!written) detected.push_back(c);
+  }
+
+  // Contact point of every foot at every analysed frame, model space.
+  std::vector<Mat4> model(idx(joints));
+  std::vector<std::vector<Vec3>> points(feet.size(), std::vector<Vec3>(idx(n)));
+  for (int f = 0; f < n; ++f) {
+    local_to_model(skeleton,
+                   std::span<const Transform>(frames).subspan(idx(f) * idx(joints), idx(joints)),
+                   model);
+    for (std::size_t k = 0; k < feet.size(); ++k)
+      points[k][idx(f)] = model[idx(feet[k])].col(3).head<3>();
+  }
+  // The source at time t by linear interpolation between analysed frames (given contacts need
+  // not fall on frames).
+  const auto point_at = [&](std::size_t k, float t) {
+    if (t <= times.front()) return points[k].front();
+    if (t >= times.back()) return points[k].back();
+    const auto it = std::upper_bound(times.begin(), times.end(), t);
+    const int b = static_cast<int>(it - times.begin());
+    const int a = b - 1;
+    const float u = (t - times[idx(a)]) / (times[idx(b)] - times[idx(a)]);
+    return Vec3((1.0f - u) * points[k][idx(a)] + u * points[k][idx(b)]);
+  };
+
+  plan.contacts.assign(feet.size(), {});
+  std::vector<PlannedContact> raw;
+  for (const DetectedContact& c : detected)
+    plan.contacts[idx(c.foot)].push_back(
+        PlannedContact{times[idx(c.first)], times[idx(c.last)], 0.0f, 0.0f, Vec3::Zero()});
+  for (const GivenContact& g : given)
+    plan.contacts[idx(g.foot)].push_back(PlannedContact{g.start, g.end, 0.0f, 0.0f, Vec3::Zero()});
+
+  const float period = plan.period;
+  const bool looping = plan.looping;
+  for (std::size_t k = 0; k < feet.size(); ++k) {
+    auto& list = plan.contacts[k];
+    std::sort(list.begin(), list.end(),
+              [](const PlannedContact& a, const PlannedContact& b) { return a.start < b.start; });
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      PlannedContact& c = list[i];
+      // The source's contact point in the ground frame at time t of this contact (unwrapped).
+      const auto ground_point = [&](float t_unwrapped) {
+        float t = t_unwrapped;
+        if (looping && period > 0.0f && t > times.back()) t -= period;
+        return Vec3(point_at(k, t) - plan.velocity * (t_unwrapped - plan.start_time));
+      };
+      const float length = forward(c.start, c.end, period, looping && c.end < c.start);
+      if (settings.plant_at == PlantAt::start || length <= 0.0f) {
+        c.ground_position = ground_point(c.start);
+      } else {
+        // The mean over the contact, sampled at the analysis rate.
+        const int steps = std::max(1, static_cast<int>(std::ceil(length * std::max(rate, 30.0f))));
+        Vec3 sum = Vec3::Zero();
+        for (int s = 0; s <= steps; ++s)
+          sum += ground_point(c.start + length * static_cast<float>(s) / static_cast<float>(steps));
+        c.ground_position = sum / static_cast<float>(steps + 1);
+      }
+      // Ease windows: the blend time, at most half the gap to the neighbouring contacts.
+      const bool has_prev = looping ? list.size() > 1 : i > 0;
+      const bool has_next = looping ? list.size() > 1 : i + 1 < list.size();
+      float gap_before = 1e9f;
+      float gap_after = 1e9f;
+      if (has_prev) {
+        const PlannedContact& p = list[(i + list.size() - 1) % list.size()];
+        gap_before = forward(p.end, c.start, period, looping);
+      } else if (looping) {
+        // The only contact of a loop: the gap is the rest of the cycle.
+        gap_before = period - length;
+      }
+      if (has_next) {
+        const PlannedContact& q = list[(i + 1) % list.size()];
+        gap_after = forward(c.end, q.start, period, looping);
+      } else if (looping) {
+        gap_after = period - length;
+      }
+      c.ease_in = std::max(0.0f, std::min(settings.blend_time, 0.5f * gap_before));
+      c.ease_out = std::max(0.0f, std::min(settings.blend_time, 0.5f * gap_after));
+    }
+  }
+  return plan;
+}
+
+FootAtTime foot_at(const FootPlan& plan, int foot, float t) noexcept {
+  FootAtTime out;
+  const auto& list = plan.contacts[idx(foot)];
+  if (list.empty()) return out;
+  const bool looping = plan.looping && plan.period > 0.0f;
+  const float period = plan.period;
+  const float end_time = plan.start_time + period;
+  if (looping && (t < plan.start_time || t > end_time)) {
+    t = plan.start_time + std::fmod(t - plan.start_time, period);
+    if (t < plan.start_time) t += period;
+  }
+  const int count = static_cast<int>(list.size());
+  // The contact whose eased span [start - ease_in, end + ease_out] holds t; spans never overlap.
+  float best = 0.0f;
+  for (int i = 0; i < count; ++i) {
+    const PlannedContact& c = list[idx(i)];
+    const float from = c.start - c.ease_in;
+    const float span = forward(c.start, c.end, period, looping) + c.ease_in + c.ease_out;
+    float d = forward(from, t, period, looping);
+    if (!looping) d = t - from;
+    if (d < 0.0f || d > span) continue;
+    float w = 1.0f;
+    if (d < c.ease_in)
+      w = smoothstep01(d / c.ease_in);
+    else if (d > span - c.ease_out)
+      w = smoothstep01((span - d) / c.ease_out);
+    if (inside(c, t)) w = 1.0f;
+    if (w > best || out.contact < 0) {
+      best = w;
+      out.contact = i;
+      out.weight = w;
+      out.planted = inside(c, t);
+      out.contact_time = from + d;  // continuous through the seam
+    }
+  }
+  if (out.contact >= 0 && out.weight <= 0.0f && !out.planted) out.contact = -1;
+
+  // Neighbours for the swing: the last contact ending before t and the first starting after it.
+  float since = 1e30f;
+  float until = 1e30f;
+  for (int i = 0; i < count; ++i) {
+    const PlannedContact& c = list[idx(i)];
+    if (inside(c, t)) {
+      out.previous = out.next = i;
+      since = until = 0.0f;
+      break;
+    }
+    const float a = looping ? forward(c.end, t, period, true) : t - c.end;
+    const float b = looping ? forward(t, c.start, period, true) : c.start - t;
+    if (a >= 0.0f && a < since) {
+      since = a;
+      out.previous = i;
+    }
+    if (b >= 0.0f && b < until) {
+      until = b;
+      out.next = i;
+    }
+  }
+  if (out.previous >= 0 && out.next >= 0 && since + until > 0.0f)
+    out.swing = smoothstep01(since / (since + until));
+  else
+    out.swing = out.next >= 0 && out.previous < 0 ? 1.0f : 0.0f;
+  if (out.previous < 0) out.previous = out.next;
+  if (out.next < 0) out.next = out.previous;
+  return out;
+}
+
+std::vector<PinDesc> plan_params() {
+  return {
+      {.name = "clip",
+       .type = PinType::string,
+       .default_value = std::string(),
+       .doc = "the clip whose contacts are planned (a name or an index); default: the clip baked"},
+      {.name = "max_height",
+       .type = PinType::float_,
+       .default_value = 0.04f,
+       .min = 1e-4f,
+       .max = 10.0f,
+       .units = "m",
+       .doc = "a foot is planted when its contact point is at most this above its lowest height "
+              "in the clip..."},
+      {.name = "max_speed",
+       .type = PinType::float_,
+       .default_value = 0.35f,
+       .min = 1e-4f,
+       .max = 100.0f,
+       .units = "m/s",
+       .doc = "...and moves at most this fast horizontally in the ground frame"},
+      {.name = "hysteresis",
+       .type = PinType::float_,
+       .default_value = 0.5f,
+       .min = 0.0f,
+       .max = 10.0f,
+       .units = "1",
+       .doc = "a contact ends only beyond (1 + hysteresis) x the thresholds"},
+      {.name = "min_duration",
+       .type = PinType::float_,
+       .default_value = 0.1f,
+       .min = 0.0f,
+       .max = 100.0f,
+       .units = "s",
+       .doc = "shorter contacts are ignored"},
+      {.name = "max_gap",
+       .type = PinType::float_,
+       .default_value = 0.05f,
+       .min = 0.0f,
+       .max = 100.0f,
+       .units = "s",
+       .doc = "a shorter lift between two contacts of a foot is closed"},
+      {.name = "blend_time",
+       .type = PinType::float_,
+       .default_value = 0.15f,
+       .min = 0.0f,
+       .max = 10.0f,
+       .units = "s",
+       .doc = "easing from the source into a plant before it starts and back after it ends"},
+      {.name = "plant_at",
+       .type = PinType::enum_,
+       .default_value = std::string("start"),
+       .doc = "where the foot is held: where the contact starts, or the contact's mean position",
+       .enum_values = {"start", "mean"}},
+      {.name = "ground_motion",
+       .type = PinType::enum_,
+       .default_value = std::string("auto"),
+       .doc = "the ground frame's velocity: estimated from the stance feet (auto: zero for "
+              "root-motion clips, the walking speed for in-place clips), none, or ground_velocity",
+       .enum_values = {"auto", "none", "given"}},
+      {.name = "ground_velocity",
+       .type = PinType::vec3,
+       .default_value = Vec3(Vec3::Zero()),
+       .units = "m/s",
+       .doc = "with ground_motion given: how the ground moves under an in-place clip, component "
+              "space (the stance feet's velocity; backwards for a forward walk)"},
+      {.name = "source_ground",
+       .type = PinType::float_,
+       .default_value = 0.0f,
+       .units = "m",
+       .doc = "height of the flat ground the source clip walks on"},
+  };
+}
+
+PinDesc given_contacts_param() {
+  return {.name = "contacts",
+          .type = PinType::list,
+          .doc = "contacts written by hand, clip seconds: a foot listed here is not detected",
+          .fields = {
+              {.name = "foot",
+               .type = PinType::int_,
+               .min = 0.0f,
+               .max = 1000.0f,
+               .doc = "index into feet, from 0"},
+              {.name = "start", .type = PinType::float_, .units = "s", .doc = "clip time"},
+              {.name = "end",
+               .type = PinType::float_,
+               .units = "s",
+               .doc = "clip time; before start: the contact wraps over the end of a loop"},
+          }};
+}
+
+FootPlanSettings compile_plan_settings(NodeCompileContext& ctx) {
+  FootPlanSettings s;
+  s.detection.max_height = ctx.param<PinType::float_>("max_height");
+  s.detection.max_speed = ctx.param<PinType::float_>("max_speed");
+  s.detection.hysteresis = ctx.param<PinType::float_>("hysteresis");
+  s.detection.min_duration = ctx.param<PinType::float_>("min_duration");
+  s.detection.max_gap = ctx.param<PinType::float_>("max_gap");
+  s.blend_time = ctx.param<PinType::float_>("blend_time");
+  s.plant_at = static_cast<PlantAt>(ctx.param<PinType::enum_>("plant_at"));
+  s.motion = static_cast<GroundMotion>(ctx.param<PinType::enum_>("ground_motion"));
+  s.velocity = ctx.param<PinType::vec3>("ground_velocity");
+  s.source_ground = ctx.param<PinType::float_>("source_ground");
+  return s;
+}
+
+std::vector<GivenContact> compile_given_contacts(NodeCompileContext& ctx, int foot_count,
+                                                 const Clip* clip) {
+  std::vector<GivenContact> out;
+  for (const Record& r : ctx.records("contacts")) {
+    const std::string at = "contacts[" + std::to_string(r.index) + "]";
+    GivenContact c{field<PinType::int_>(r, "foot"), field<PinType::float_>(r, "start"),
+                   field<PinType::float_>(r, "end")};
+    if (c.foot >= foot_count) {
+      ctx.error(at + ".foot", "foot " + std::to_string(c.foot) + " is not one of the " +
+                                  std::to_string(foot_count) + " feet (0.." +
+                                  std::to_string(foot_count - 1) + ")");
+      continue;
+    }
+    if (clip && (c.start < -1e-4f || c.start > clip->end + 1e-4f || c.end < -1e-4f ||
+                 c.end > clip->end + 1e-4f)) {
+      ctx.error(at, "the contact " + std::to_string(c.start) + ".." + std::to_string(c.end) +
+                        " s lies outside the clip's 0.." + std::to_string(clip->end) + " s");
+      continue;
+    }
+    out.push_back(c);
+  }
+  return out;
+}
+
+const Clip* compile_plan_clip(NodeCompileContext& ctx) {
+  const std::string name = ctx.param<PinType::string>("clip");
+  const std::span<const Clip> clips = ctx.clips();
+  if (name.empty()) {
+    if (ctx.main_clip() == nullptr) ctx.error("clip", "the target has no clips to plan from");
+    return ctx.main_clip();
+  }
+  for (const Clip& c : clips)
+    if (c.name == name) return &c;
+  const bool digits = name.find_first_not_of("0123456789") == std::string::npos;
+  if (digits && name.size() < 9 && std::stoi(name) < static_cast<int>(clips.size()))
+    return &clips[idx(std::stoi(name))];
+  std::string names;
+  for (const Clip& c : clips) names += (names.empty() ? "\"" : ", \"") + c.name + "\"";
+  ctx.error("clip", "clip \"" + name + "\" not found (the target has " +
+                        (names.empty() ? std::string("no clips") : names) + ")");
+  return nullptr;
+}
+
+}  // namespace ikg::ik::nodes

@@ -1,0 +1,100 @@
+// FootPlan: when and where each foot of a clip is planted, worked out once at compile from the
+// whole clip (look ahead and behind), then looked up per frame by FootPlant and FootContacts.
+#pragma once
+
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "ikg/graph/node.h"
+#include "ikg/runtime/clip.h"
+#include "ikg/runtime/foot_contacts.h"
+#include "ikg/runtime/result.h"
+#include "ikg/runtime/skeleton.h"
+
+namespace ikg::ik::nodes {
+
+enum class GroundMotion : std::int32_t { automatic = 0, none = 1, given = 2 };
+enum class PlantAt : std::int32_t { start = 0, mean = 1 };
+
+// A contact written in the graph file: seconds of clip time; end < start wraps over the end of a
+// looping clip.
+struct GivenContact {
+  int foot = 0;
+  float start = 0.0f;
+  float end = 0.0f;
+};
+
+struct FootPlanSettings {
+  ContactDetectionSettings detection;
+  // Seconds of easing between the source and the planted foot, before a contact starts and after
+  // it ends (shortened to half the gap when two contacts of a foot are closer).
+  float blend_time = 0.15f;
+  PlantAt plant_at = PlantAt::start;
+  GroundMotion motion = GroundMotion::automatic;
+  Vec3 velocity = Vec3::Zero();  // GroundMotion::given, m/s, model space (horizontal part used)
+  float source_ground = 0.0f;    // height of the flat ground the source clip walks on, +Y up
+};
+
+// One contact of a foot. Inside [start, end] the foot is planted (weight 1); the weight eases in
+// over ease_in seconds before it and out over ease_out after it.
+struct PlannedContact {
+  float start = 0.0f;
+  float end = 0.0f;  // < start: wraps over the seam of a looping clip
+  float ease_in = 0.0f;
+  float ease_out = 0.0f;
+  // The planted position in the ground frame (the source's model space moving with the ground:
+  // p - velocity * (t - start_time), t unwrapped across the seam), and the source's height of the
+  // contact point above its ground there.
+  Vec3 ground_position = Vec3::Zero();
+};
+
+struct FootPlan {
+  std::vector<std::vector<PlannedContact>> contacts;  // per foot, by start
+  Vec3 velocity = Vec3::Zero();  // ground-frame velocity, model space, horizontal, m/s
+  float start_time = 0.0f;       // the clip's first frame time
+  float period = 0.0f;           // duration of the loop (last - first frame time)
+  bool looping = false;          // first and last frames agree
+};
+
+// Where one foot stands at a time t.
+struct FootAtTime {
+  float weight = 0.0f;   // plant weight, 0..1, smooth
+  bool planted = false;  // inside a contact: weight 1
+  int contact = -1;      // the contact the weight belongs to, -1 when weight is 0
+  // t moved by whole periods so that it is continuous from `contact`'s ease-in through its
+  // ease-out (a contact that wraps over the seam): the time for the ground frame.
+  float contact_time = 0.0f;
+  int previous = -1;   // the contact before t (cyclic in a loop), -1 when none
+  int next = -1;       // the contact after t
+  float swing = 0.0f;  // 0 at previous's end, 1 at next's start (smoothstep)
+};
+
+// Analyses the clip (bound to the skeleton) at its key rate: contacts from detect_foot_contacts
+// or the given ones (a foot with given contacts is not detected), the ground velocity, and the
+// planted positions. feet: the contact point of each foot (the ankle). An Error is one line.
+Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span<const int> feet,
+                           std::span<const GivenContact> given, const FootPlanSettings& settings);
+
+// Allocation-free lookup for frame time t.
+FootAtTime foot_at(const FootPlan& plan, int foot, float t) noexcept;
+
+// The parameters shared by FootPlant and FootContacts (detection, blending, ground motion), and
+// their binding; the clip is the node's `clip` parameter or the clip being baked.
+std::vector<PinDesc> plan_params();
+// The `contacts` List parameter: {foot (Int index into the feet), start, end} in seconds.
+PinDesc given_contacts_param();
+FootPlanSettings compile_plan_settings(NodeCompileContext& ctx);
+std::vector<GivenContact> compile_given_contacts(NodeCompileContext& ctx, int foot_count,
+                                                 const Clip* clip);
+// The clip the plan follows: the `clip` parameter (a name or an index) or the clip being baked;
+// nullptr after reporting why not.
+const Clip* compile_plan_clip(NodeCompileContext& ctx);
+
+// 0 at x <= 0, 1 at x >= 1, smooth between (zero slope at both ends).
+inline float smoothstep01(float x) {
+  x = x < 0.0f ? 0.0f : (x > 1.0f ? 1.0f : x);
+  return x * x * (3.0f - 2.0f * x);
+}
+
+}  // namespace ikg::ik::nodes

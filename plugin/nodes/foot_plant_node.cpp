@@ -1,0 +1,601 @@
+// FootPlant and FootContacts nodes: feet held where the whole clip says they are planted, on a
+// plane or a heightfield, with the pelvis lowered or raised so the legs reach, legs solved by
+// ik::TwoBoneIK (or the targets handed to FullBodyIK). Contacts and planted positions are planned
+// once at compile (foot_plan.h); a frame looks them up and solves, allocating nothing.
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "foot_plan.h"
+#include "ground_params.h"
+#include "ikg/graph/skeletal_control.h"
+#include "ikg/ik/nodes.h"
+#include "ikg/ik/two_bone_ik.h"
+#include "node_util.h"
+
+namespace ikg::ik::nodes {
+namespace {
+
+constexpr int reported_feet = 4;  // feet with their own output pins
+enum OutputMode : std::int32_t { in_place = 0, root_motion = 1 };
+enum Legs : std::int32_t { two_bone = 0, targets_only = 1 };
+
+// The leg of one foot, bound at compile.
+struct Leg {
+  int hip = -1;
+  int knee = -1;
+  int ankle = -1;
+  int toe = -1;
+  std::vector<int> knee_path;   // hip's child ... knee
+  std::vector<int> ankle_path;  // knee's child ... ankle
+};
+
+// Per instance: the solver job per leg, the previous bend for its flip guard, and this frame's
+// targets (sized at make_state).
+struct FootPlantState final : NodeState {
+  TwoBoneIK job;
+  TwoBoneIKOutput out;
+  std::vector<Vec3> previous_bend;
+  std::vector<std::uint8_t> has_previous_bend;
+  std::vector<Vec3> target;
+  std::vector<Quat> target_rotation;
+  std::vector<float> weight;
+  std::vector<float> lift;  // ground offset of each foot (terrain minus source ground), metres
+  std::vector<std::uint8_t> planted;
+  std::vector<Vec3> normal;
+};
+
+// Rotation taking unit a onto unit b along the shortest arc (identity for a == b).
+Quat arc(const Vec3& a, const Vec3& b) {
+  Quat q = Quat::FromTwoVectors(a, b);
+  return q.coeffs().allFinite() ? q.normalized() : Quat(Quat::Identity());
+}
+
+std::vector<PinDesc> foot_outputs() {
+  std::vector<PinDesc> out;
+  for (int k = 1; k <= reported_feet; ++k) {
+    const std::string n = std::to_string(k);
+    out.push_back({.name = "contact_" + n,
+                   .type = PinType::bool_,
+                   .doc = "feet[" + std::to_string(k - 1) + "] is planted (weight 1) this frame"});
+    out.push_back({.name = "weight_" + n,
+                   .type = PinType::float_,
+                   .units = "1",
+                   .doc = "its plant weight: 0 in the swing, easing to 1 over blend_time"});
+    out.push_back({.name = "target_" + n,
+                   .type = PinType::vec3,
+                   .units = "m",
+                   .doc = "where its ankle goes, component space (for FullBodyIK's target_k)"});
+    out.push_back({.name = "normal_" + n,
+                   .type = PinType::vec3,
+                   .units = "1",
+                   .doc = "the ground normal below it (for FullBodyIK's align_to_k)"});
+  }
+  return out;
+}
+
+class FootPlantNode final : public SkeletalControl {
+ public:
+  static const NodeDescriptor& descriptor() {
+    static const NodeDescriptor d = [] {
+      NodeDescriptor n{
+          .type = "FootPlant",
+          .category = "IK",
+          .doc =
+              "Holds each foot where the whole clip says it is planted, on a plane or a "
+              "heightfield, lowers the pelvis so the legs reach, and solves the legs",
+          .inputs = input_pins({
+              {.name = "align_weight",
+               .type = PinType::float_,
+               .default_value = 1.0f,
+               .min = 0.0f,
+               .max = 1.0f,
+               .units = "1",
+               .doc = "how far a planted foot turns from the source's pitch to the ground's slope"},
+          }),
+          .outputs = output_pins(concat(
+              foot_outputs(),
+              {
+                  {.name = "planted_feet",
+                   .type = PinType::int_,
+                   .doc = "how many feet are planted (weight 1) this frame"},
+                  {.name = "pelvis_offset",
+                   .type = PinType::float_,
+                   .units = "m",
+                   .doc = "how far the pelvis moved up (+) or down (-) this frame"},
+                  {.name = "ground_velocity",
+                   .type = PinType::vec3,
+                   .units = "m/s",
+                   .doc = "the source's ground-frame velocity: zero for root motion, the stance "
+                          "feet's sliding velocity for an in-place clip"},
+                  {.name = "output_velocity",
+                   .type = PinType::vec3,
+                   .units = "m/s",
+                   .doc = "the output's ground-frame velocity: ground_velocity in place, zero "
+                          "once converted to root motion"},
+              })),
+          .params = concat(
+              std::vector<PinDesc>{
+                  {.name = "feet",
+                   .type = PinType::list,
+                   .doc = "the feet, any number: each an ankle with its knee and hip",
+                   .fields =
+                       {
+                           {.name = "bone",
+                            .type = PinType::bone,
+                            .doc = "the ankle (the joint held on the ground)"},
+                           {.name = "toe",
+                            .type = PinType::bone,
+                            .default_value = std::string(),
+                            .doc = "the toe or ball, for the report's penetration check"},
+                           {.name = "knee",
+                            .type = PinType::bone,
+                            .default_value = std::string(),
+                            .doc = "default: the ankle's parent"},
+                           {.name = "hip",
+                            .type = PinType::bone,
+                            .default_value = std::string(),
+                            .doc = "default: the knee's parent"},
+                       }},
+                  given_contacts_param(),
+              },
+              concat(
+                  plan_params(),
+                  {
+                      {.name = "legs",
+                       .type = PinType::enum_,
+                       .default_value = std::string("two_bone"),
+                       .doc = "solve each leg with TwoBoneIK, or only compute the targets "
+                              "(target_k, weight_k, normal_k) for a FullBodyIK after it",
+                       .enum_values = {"two_bone", "targets_only"}},
+                      {.name = "output",
+                       .type = PinType::enum_,
+                       .default_value = std::string("in_place"),
+                       .doc = "in_place: stance feet move at exactly the ground velocity; "
+                              "root_motion: the root travels at the walking speed and "
+                              "planted feet stand still",
+                       .enum_values = {"in_place", "root_motion"}},
+                      {.name = "root",
+                       .type = PinType::bone,
+                       .default_value = std::string(),
+                       .doc = "the joint that carries root motion; default: the skeleton's "
+                              "first root"},
+                      {.name = "pelvis",
+                       .type = PinType::bone,
+                       .default_value = std::string(),
+                       .doc = "the joint moved up and down; default: the lowest common "
+                              "ancestor of the hips"},
+                      {.name = "adjust_pelvis",
+                       .type = PinType::bool_,
+                       .default_value = true,
+                       .doc = "lower the pelvis so planted legs reach, raise it with the ground"},
+                      {.name = "max_extension",
+                       .type = PinType::float_,
+                       .default_value = 0.98f,
+                       .min = 0.5f,
+                       .max = 1.0f,
+                       .units = "1",
+                       .doc = "a leg reaches at most this fraction of its length (or the "
+                              "source's own extension when straighter): beyond, the pelvis "
+                              "lowers"},
+                      {.name = "hold_height",
+                       .type = PinType::bool_,
+                       .default_value = false,
+                       .doc = "hold the planted height too; by default the ankle keeps the "
+                              "source's height above the ground (the heel roll)"},
+                  }))};
+      append_ground_params(n.params, "ground_");
+      return n;
+    }();
+    return d;
+  }
+
+  bool travels() const override {
+    return output_ == root_motion && plan_.velocity.squaredNorm() > 0.0f;
+  }
+
+  std::unique_ptr<NodeState> make_state(const Skeleton&) const override {
+    auto s = std::make_unique<FootPlantState>();
+    const std::size_t n = legs_.size();
+    s->previous_bend.assign(n, Vec3::Zero());
+    s->has_previous_bend.assign(n, 0);
+    s->target.assign(n, Vec3::Zero());
+    s->target_rotation.assign(n, Quat::Identity());
+    s->weight.assign(n, 0.0f);
+    s->lift.assign(n, 0.0f);
+    s->planted.assign(n, 0);
+    s->normal.assign(n, Vec3::UnitY());
+    s->job.tip_rotation = TipRotation::match_target;
+    s->job.bend_source = BendSource::incoming;
+    s->job.flip_guard = true;
+    return s;
+  }
+
+ protected:
+  void compile_control(NodeCompileContext& ctx) override {
+    align_weight_ = ctx.input<PinType::float_>("align_weight");
+    for (int k = 0; k < reported_feet; ++k) {
+      const std::string n = std::to_string(k + 1);
+      contact_out_[k] = ctx.output<PinType::bool_>("contact_" + n);
+      weight_out_[k] = ctx.output<PinType::float_>("weight_" + n);
+      target_out_[k] = ctx.output<PinType::vec3>("target_" + n);
+      normal_out_[k] = ctx.output<PinType::vec3>("normal_" + n);
+    }
+    planted_out_ = ctx.output<PinType::int_>("planted_feet");
+    pelvis_out_ = ctx.output<PinType::float_>("pelvis_offset");
+    ground_velocity_out_ = ctx.output<PinType::vec3>("ground_velocity");
+    output_velocity_out_ = ctx.output<PinType::vec3>("output_velocity");
+
+    legs_mode_ = ctx.param<PinType::enum_>("legs");
+    output_ = ctx.param<PinType::enum_>("output");
+    adjust_pelvis_ = ctx.param<PinType::bool_>("adjust_pelvis");
+    max_extension_ = ctx.param<PinType::float_>("max_extension");
+    hold_height_ = ctx.param<PinType::bool_>("hold_height");
+    const FootPlanSettings settings = compile_plan_settings(ctx);
+    source_ground_ = settings.source_ground;
+
+    auto ground = compile_ground(ctx, "ground_");
+    if (ground) ground_ = *ground;
+
+    const Skeleton& skeleton = ctx.skeleton();
+    bool ok = bind_legs(ctx);
+    root_ = ctx.param<PinType::bone>("root");
+    if (root_ < 0) root_ = 0;
+    pelvis_ = ctx.param<PinType::bone>("pelvis");
+    if (pelvis_ < 0 && !legs_.empty() && ok) {
+      int common = legs_[0].hip;
+      for (const Leg& leg : legs_)
+        while (common >= 0 && !skeleton.is_ancestor(common, leg.hip))
+          common = skeleton.parents[common];
+      // The hips' own common ancestor, strictly above every hip.
+      for (const Leg& leg : legs_)
+        if (common == leg.hip) common = skeleton.parents[common];
+      pelvis_ = common;
+      if (pelvis_ < 0) ctx.error("pelvis", "the hips have no common ancestor: name the pelvis");
+    }
+    if (pelvis_ >= 0)
+      for (std::size_t k = 0; k < legs_.size(); ++k)
+        if (legs_[k].hip >= 0 && !skeleton.is_ancestor(pelvis_, legs_[k].hip))
+          ctx.error("pelvis", "bone \"" + skeleton.names[pelvis_] + "\" is not above feet[" +
+                                  std::to_string(k) + "]'s hip \"" + skeleton.names[legs_[k].hip] +
+                                  "\"");
+
+    const Clip* clip = compile_plan_clip(ctx);
+    const std::vector<GivenContact> given =
+        compile_given_contacts(ctx, static_cast<int>(legs_.size()), clip);
+    if (!ok || !clip || !ground) return;
+    std::vector<int> ankles;
+    for (const Leg& leg : legs_) ankles.push_back(leg.ankle);
+    auto plan = plan_feet(skeleton, *clip, ankles, given, settings);
+    if (!plan) {
+      ctx.error("feet", plan.error().message);
+      return;
+    }
+    plan_ = std::move(*plan);
+  }
+
+  void solve(EvalContext& ctx, PoseEdit& edit, NodeState* state) const noexcept override {
+    auto& s = static_cast<FootPlantState&>(*state);
+    GraphPose& pose = edit.pose();
+    const float t = ctx.frame().time;
+    const Vec3 up = Vec3::UnitY();
+    const Vec3 v = plan_.velocity;
+
+    // Root motion: the root travels against the ground's motion, so the source's model space
+    // becomes the ground frame.
+    Vec3 travel = Vec3::Zero();
+    if (output_ == root_motion && v.squaredNorm() > 0.0f) {
+      travel = -v * (t - plan_.start_time);
+      const int parent = pose.skeleton().parents[root_];
+      Vec3 local_travel = travel;
+      if (parent >= 0) local_travel = pose.model(parent).topLeftCorner<3, 3>().inverse() * travel;
+      edit.set_local_translation(root_, pose.local(root_).translation + local_travel);
+    }
+
+    // The world is the ground frame: model space minus `drift`, the ground's travel so far when
+    // the output stays in place (nothing once the root carries it). Terrain is looked up there.
+    const Vec3 drift =
+        output_ == root_motion ? Vec3(Vec3::Zero()) : Vec3(v * (t - plan_.start_time));
+    const auto lift_at = [&](const Vec3& world) {
+      return ground_.height_at(world.x(), world.z()) - source_ground_;
+    };
+
+    // Each foot's target: the source ankle lifted by the ground under it, blended toward the
+    // planted position by the plant weight.
+    const std::size_t n = legs_.size();
+    float lowest_lift = 0.0f;
+    int planted_count = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const Leg& leg = legs_[k];
+      const Vec3 source = edit.model(leg.ankle).col(3).head<3>();
+      const FootAtTime at = foot_at(plan_, static_cast<int>(k), t);
+      const auto& contacts = plan_.contacts[k];
+      float lift = lift_at(source - drift);
+      if (at.previous >= 0 && at.next >= 0 && ground_.kind() == Ground::Kind::heightfield) {
+        // In the swing, ease from the last plant's ground offset to the next one's, so that a
+        // step edge under the swinging foot does not make it jump.
+        const float la = lift_at(contacts[static_cast<std::size_t>(at.previous)].ground_position);
+        const float lb = lift_at(contacts[static_cast<std::size_t>(at.next)].ground_position);
+        lift = la + (lb - la) * at.swing;
+      }
+      Vec3 target = source + up * lift;
+      Vec3 normal = ground_.normal_at(target.x() - drift.x(), target.z() - drift.z());
+      if (at.contact >= 0) {
+        const PlannedContact& c = contacts[static_cast<std::size_t>(at.contact)];
+        // Ground frame -> model space: the ground's travel up to this moment of the contact
+        // (continuous over the seam of a loop), less the root's travel.
+        Vec3 planted = c.ground_position + v * (at.contact_time - plan_.start_time) + travel;
+        const float ground_here = ground_.height_at(c.ground_position.x(), c.ground_position.z());
+        const float above = (hold_height_ ? c.ground_position.y() : source.y()) - source_ground_;
+        planted.y() = ground_here + above;
+        const float plant_lift = ground_here - source_ground_;
+        lift += (plant_lift - lift) * at.weight;
+        target += (planted - target) * at.weight;
+        normal = ground_.normal_at(c.ground_position.x(), c.ground_position.z());
+      }
+      s.target[k] = target;
+      s.weight[k] = at.weight;
+      s.lift[k] = lift;
+      s.planted[k] = at.planted ? 1 : 0;
+      s.normal[k] = normal;
+      planted_count += at.planted ? 1 : 0;
+      lowest_lift = k == 0 ? lift : std::min(lowest_lift, lift);
+    }
+
+    // The pelvis: with the ground (the lowest foot's offset), then down until every leg reaches
+    // its target within max_extension of its length (or the source's own extension).
+    float pelvis_offset = 0.0f;
+    if (adjust_pelvis_ && pelvis_ >= 0 && n > 0) {
+      pelvis_offset = lowest_lift;
+      float drop = 0.0f;
+      for (std::size_t k = 0; k < n; ++k) {
+        const Leg& leg = legs_[k];
+        const Vec3 hip = edit.model(leg.hip).col(3).head<3>() + up * pelvis_offset;
+        const Vec3 knee = edit.model(leg.knee).col(3).head<3>();
+        const Vec3 ankle = edit.model(leg.ankle).col(3).head<3>();
+        const Vec3 hip_now = edit.model(leg.hip).col(3).head<3>();
+        const float length = (knee - hip_now).norm() + (ankle - knee).norm();
+        const float reach = std::max(max_extension_ * length, (ankle - hip_now).norm());
+        const Vec3 d = hip - s.target[k];
+        const float vertical = d.dot(up);
+        const float horizontal2 = std::max(0.0f, d.squaredNorm() - vertical * vertical);
+        const float room = reach * reach - horizontal2;
+        const float need = room > 0.0f ? vertical - std::sqrt(room) : vertical;
+        drop = std::max(drop, std::min(need, 0.5f * length));
+      }
+      pelvis_offset -= drop;
+      if (pelvis_offset != 0.0f) {
+        const int parent = pose.skeleton().parents[pelvis_];
+        Vec3 delta = up * pelvis_offset;
+        if (parent >= 0) delta = edit.model(parent).topLeftCorner<3, 3>().inverse() * delta;
+        edit.set_local_translation(pelvis_, pose.local(pelvis_).translation + delta);
+      }
+    }
+
+    // The legs.
+    const float align = std::clamp(ctx.in(align_weight_), 0.0f, 1.0f);
+    if (legs_mode_ == two_bone) {
+      TwoBoneIK& job = s.job;
+      for (std::size_t k = 0; k < n; ++k) {
+        const Leg& leg = legs_[k];
+        job.root_parent_ms = parent_model(pose, leg.hip);
+        job.root_local = to_solver(pose.local(leg.hip));
+        job.mid_in_root = product_along(pose, leg.knee_path);
+        job.tip_in_mid = product_along(pose, leg.ankle_path);
+        job.target_ms = s.target[k];
+        // The foot turns from the source's slope (flat) to the ground's, by the plant weight.
+        const Quat incoming = Transform::from_matrix(edit.model(leg.ankle)).rotation;
+        const Quat tilt = Quat::Identity().slerp(s.weight[k] * align, arc(up, s.normal[k]));
+        job.target_rotation_ms = (tilt * incoming).normalized();
+        job.previous_bend_ms = s.has_previous_bend[k] ? &s.previous_bend[k] : nullptr;
+        if (!job.validate()) continue;  // non-finite pose: leave the leg as it is
+        TwoBoneIKOutput& out = s.out;
+        job.run(out);
+        edit.set_local_rotation(leg.hip,
+                                (pose.local(leg.hip).rotation * out.root_correction).normalized());
+        edit.set_local_rotation(leg.knee,
+                                (pose.local(leg.knee).rotation * out.mid_correction).normalized());
+        edit.set_local_rotation(leg.ankle,
+                                (pose.local(leg.ankle).rotation * out.tip_correction).normalized());
+        s.previous_bend[k] = out.bend_direction_ms;
+        s.has_previous_bend[k] = 1;
+      }
+    }
+
+    for (int k = 0; k < reported_feet; ++k) {
+      const bool have = static_cast<std::size_t>(k) < n;
+      ctx.set(contact_out_[k], have && s.planted[static_cast<std::size_t>(k)] != 0);
+      ctx.set(weight_out_[k], have ? s.weight[static_cast<std::size_t>(k)] : 0.0f);
+      ctx.set(target_out_[k], have ? s.target[static_cast<std::size_t>(k)] : Vec3(Vec3::Zero()));
+      ctx.set(normal_out_[k], have ? s.normal[static_cast<std::size_t>(k)] : Vec3(Vec3::UnitY()));
+    }
+    ctx.set(planted_out_, planted_count);
+    ctx.set(pelvis_out_, pelvis_offset);
+    ctx.set(ground_velocity_out_, v);
+    ctx.set(output_velocity_out_, output_ == root_motion ? Vec3(Vec3::Zero()) : v);
+  }
+
+  void on_pass_through(EvalContext& ctx, NodeState* state) const noexcept override {
+    auto& s = static_cast<FootPlantState&>(*state);
+    std::fill(s.has_previous_bend.begin(), s.has_previous_bend.end(), 0);
+    for (int k = 0; k < reported_feet; ++k) {
+      ctx.set(contact_out_[k], false);
+      ctx.set(weight_out_[k], 0.0f);
+      ctx.set(target_out_[k], Vec3(Vec3::Zero()));
+      ctx.set(normal_out_[k], Vec3(Vec3::UnitY()));
+    }
+    ctx.set(planted_out_, 0);
+    ctx.set(pelvis_out_, 0.0f);
+    ctx.set(ground_velocity_out_, plan_.velocity);
+    ctx.set(output_velocity_out_, plan_.velocity);
+  }
+
+ private:
+  bool bind_legs(NodeCompileContext& ctx) {
+    const Skeleton& skeleton = ctx.skeleton();
+    bool ok = true;
+    const auto records = ctx.records("feet");
+    if (records.empty()) {
+      ctx.error("feet", "no feet: list at least one, e.g. [{\"bone\": \"foot_l\"}]");
+      return false;
+    }
+    for (const Record& r : records) {
+      const std::string at = "feet[" + std::to_string(r.index) + "]";
+      Leg leg;
+      leg.ankle = field<PinType::bone>(r, "bone");
+      leg.toe = field<PinType::bone>(r, "toe");
+      leg.knee = field<PinType::bone>(r, "knee");
+      leg.hip = field<PinType::bone>(r, "hip");
+      if (leg.ankle < 0) {
+        ok = false;
+        continue;
+      }
+      for (const Leg& other : legs_)
+        if (other.ankle == leg.ankle) {
+          ctx.error(at + ".bone", "bone \"" + skeleton.names[leg.ankle] + "\" is already a foot");
+          ok = false;
+        }
+      if (leg.knee < 0) leg.knee = skeleton.parents[leg.ankle];
+      if (leg.knee >= 0 && leg.hip < 0) leg.hip = skeleton.parents[leg.knee];
+      if (leg.knee < 0 || leg.hip < 0) {
+        ctx.error(at + ".bone", "bone \"" + skeleton.names[leg.ankle] +
+                                    "\" has no knee and hip above it: name them");
+        ok = false;
+        continue;
+      }
+      bool chain = ctx.check_ancestor(at + ".knee", leg.knee, at + ".bone", leg.ankle);
+      chain = ctx.check_ancestor(at + ".hip", leg.hip, at + ".knee", leg.knee) && chain;
+      if (leg.toe >= 0 && !skeleton.is_ancestor(leg.ankle, leg.toe)) {
+        ctx.error(at + ".toe", "bone \"" + skeleton.names[leg.toe] +
+                                   "\" is not below the ankle \"" + skeleton.names[leg.ankle] +
+                                   "\"");
+        chain = false;
+      }
+      if (!chain) {
+        ok = false;
+        continue;
+      }
+      leg.knee_path = path_below(skeleton, leg.hip, leg.knee);
+      leg.ankle_path = path_below(skeleton, leg.knee, leg.ankle);
+      legs_.push_back(std::move(leg));
+    }
+    return ok;
+  }
+
+  Input<PinType::float_> align_weight_;
+  Output<PinType::bool_> contact_out_[reported_feet];
+  Output<PinType::float_> weight_out_[reported_feet];
+  Output<PinType::vec3> target_out_[reported_feet];
+  Output<PinType::vec3> normal_out_[reported_feet];
+  Output<PinType::int_> planted_out_;
+  Output<PinType::float_> pelvis_out_;
+  Output<PinType::vec3> ground_velocity_out_;
+  Output<PinType::vec3> output_velocity_out_;
+
+  std::int32_t legs_mode_ = two_bone;
+  std::int32_t output_ = in_place;
+  bool adjust_pelvis_ = true;
+  float max_extension_ = 0.98f;
+  bool hold_height_ = false;
+  float source_ground_ = 0.0f;
+  Ground ground_;
+  std::vector<Leg> legs_;
+  int root_ = 0;
+  int pelvis_ = -1;
+  FootPlan plan_;
+};
+
+// FootContacts: one foot's contact state, plant weight and planted position per frame, for graphs
+// that build their own planting from TwoBoneIK or FullBodyIK nodes.
+class FootContactsNode final : public Node {
+ public:
+  static const NodeDescriptor& descriptor() {
+    static const NodeDescriptor d{
+        .type = "FootContacts",
+        .category = "IK",
+        .doc = "When one foot is planted in the whole clip, its plant weight and planted position",
+        .inputs = {},
+        .outputs =
+            {
+                {.name = "contact", .type = PinType::bool_, .doc = "planted (weight 1) this frame"},
+                {.name = "weight",
+                 .type = PinType::float_,
+                 .units = "1",
+                 .doc = "plant weight: 0 in the swing, easing to 1 over blend_time"},
+                {.name = "planted",
+                 .type = PinType::vec3,
+                 .units = "m",
+                 .doc = "the planted position of the current or nearest contact, component space, "
+                        "moving with the ground frame of an in-place clip"},
+                {.name = "ground_velocity",
+                 .type = PinType::vec3,
+                 .units = "m/s",
+                 .doc = "the ground frame's velocity (zero for root motion)"},
+            },
+        .params = concat(
+            std::vector<PinDesc>{
+                {.name = "foot", .type = PinType::bone, .doc = "the foot's contact joint (ankle)"},
+                given_contacts_param(),
+            },
+            plan_params()),
+    };
+    return d;
+  }
+
+  void compile(NodeCompileContext& ctx) override {
+    contact_ = ctx.output<PinType::bool_>("contact");
+    weight_ = ctx.output<PinType::float_>("weight");
+    planted_ = ctx.output<PinType::vec3>("planted");
+    velocity_ = ctx.output<PinType::vec3>("ground_velocity");
+    const int foot = ctx.param<PinType::bone>("foot");
+    const FootPlanSettings settings = compile_plan_settings(ctx);
+    const Clip* clip = compile_plan_clip(ctx);
+    const std::vector<GivenContact> given = compile_given_contacts(ctx, 1, clip);
+    if (foot < 0 || !clip) return;
+    const int feet[] = {foot};
+    auto plan = plan_feet(ctx.skeleton(), *clip, feet, given, settings);
+    if (!plan) {
+      ctx.error("foot", plan.error().message);
+      return;
+    }
+    plan_ = std::move(*plan);
+  }
+
+  void evaluate(EvalContext& ctx, NodeState*) const noexcept override {
+    if (plan_.contacts.empty()) {
+      ctx.pass_through("not compiled");
+      return;
+    }
+    const float t = ctx.frame().time;
+    const FootAtTime at = foot_at(plan_, 0, t);
+    const auto& contacts = plan_.contacts[0];
+    int c = at.contact >= 0 ? at.contact : (at.swing < 0.5f ? at.previous : at.next);
+    Vec3 planted = Vec3::Zero();
+    if (c >= 0) {
+      const PlannedContact& pc = contacts[static_cast<std::size_t>(c)];
+      const float time = at.contact >= 0 ? at.contact_time : pc.start;
+      planted = pc.ground_position + plan_.velocity * (time - plan_.start_time);
+    }
+    ctx.set(contact_, at.planted);
+    ctx.set(weight_, at.weight);
+    ctx.set(planted_, planted);
+    ctx.set(velocity_, plan_.velocity);
+  }
+
+ private:
+  Output<PinType::bool_> contact_;
+  Output<PinType::float_> weight_;
+  Output<PinType::vec3> planted_;
+  Output<PinType::vec3> velocity_;
+  FootPlan plan_;
+};
+
+}  // namespace
+
+Status register_foot_plant(NodeRegistry& registry) {
+  if (Status s = registry.add<FootContactsNode>(module_name); !s) return s;
+  return registry.add<FootPlantNode>(module_name);
+}
+
+}  // namespace ikg::ik::nodes

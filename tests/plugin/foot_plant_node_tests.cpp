@@ -1,0 +1,333 @@
+// The FootPlant and FootContacts nodes on the bundled walker: skate removed, nothing else broken,
+// in-place clips in both output modes, terrain, written contacts, and bad graphs.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "ik_node_test_util.h"
+#include "ikg/graph/baker.h"
+#include "ikg/runtime/foot_contacts.h"
+#include "ikg/runtime/gltf.h"
+#include "ikg/runtime/motion_metrics.h"
+#include "support/test_support.h"
+
+namespace ikg {
+namespace {
+
+using test::ik_registry;
+
+struct Walker {
+  GltfDocument doc;
+  Skeleton skeleton;
+  std::vector<Clip> clips;
+};
+
+const Walker& walker() {
+  static const Walker w = [] {
+    auto doc = load_gltf(test::sample_character());
+    REQUIRE(doc);
+    Walker out{*doc, doc->skeletons[0], {}};
+    out.clips.push_back(bind(doc->clips[0], out.skeleton));
+    return out;
+  }();
+  return w;
+}
+
+std::string graph_text(const std::string& before, const std::string& plant_fields,
+                       const std::string& input = "@clip") {
+  return R"({"ikgraph": 1, "nodes": {
+      "clip": {"type": "SampleClip", "clip": "Walk"}, )" +
+         before + R"(
+      "plant": {"type": "FootPlant", "pose": ")" +
+         input +
+         R"(", "feet": [{"bone": "foot_l", "toe": "toe_l"}, {"bone": "foot_r", "toe": "toe_r"}])" +
+         (plant_fields.empty() ? "" : ", " + plant_fields) + R"(},
+      "out": {"type": "OutputPose", "pose": "@plant"}}})";
+}
+
+// The walker held in place: its root's travel removed, so the stance feet slide backwards.
+// The walker held in place (its root's travel removed, so the stance feet slide backwards),
+// baked to a file and read back: FootPlant plans from the clip itself.
+const Walker& in_place_walker() {
+  static const Walker w = [] {
+    const Walker& source = walker();
+    const CompiledGraphPtr hold = test::compile_ok(R"({"ikgraph": 1, "nodes": {
+        "clip": {"type": "SampleClip", "clip": "Walk"},
+        "hold": {"type": "ModifyBone", "pose": "@clip", "bone": "root", "translation_mode": "replace",
+                 "translation": [0, 0, 0], "rotation_mode": "ignore"},
+        "out": {"type": "OutputPose", "pose": "@hold"}}})",
+                                                   source.skeleton, source.clips);
+    BakeResult r = bake(hold, source.clips[0], BakeOptions{.fps = 30.0f});
+    r.clip.name = "Walk";
+    r.clip.replaces = 0;
+    r.clip.source_clip = &source.doc.clips[0];
+    static test::TempDir dir("ikg_in_place");
+    REQUIRE(write_gltf(source.doc, std::span<const BakedClip>(&r.clip, 1), dir / "in_place.glb"));
+    auto doc = load_gltf(dir / "in_place.glb");
+    REQUIRE(doc);
+    Walker out{*doc, doc->skeletons[0], {}};
+    out.clips.push_back(bind(doc->clips[0], out.skeleton));
+    return out;
+  }();
+  return w;
+}
+
+const OutputTrace& trace(const BakeResult& r, const CompiledGraphPtr& g, const std::string& pin) {
+  const int node = g->find_node("plant");
+  const int output = g->nodes()[node].descriptor().find_output(pin);
+  for (const OutputTrace& t : r.traces)
+    if (t.node == node && t.output == output) return t;
+  FAIL("no trace " << pin);
+  return r.traces.front();
+}
+
+// The node's planted frames as contacts: runs where contact_k is 1.
+std::vector<FootContact> planted_runs(const BakeResult& r, const CompiledGraphPtr& g) {
+  std::vector<FootContact> out;
+  for (int k = 0; k < 2; ++k) {
+    const auto& v = trace(r, g, "contact_" + std::to_string(k + 1)).values;
+    for (int f = 0; f < static_cast<int>(v.size()); ++f) {
+      if (v[f] == 0.0f) continue;
+      const int first = f;
+      while (f + 1 < static_cast<int>(v.size()) && v[f + 1] != 0.0f) ++f;
+      out.push_back({k, first, f});
+    }
+  }
+  return out;
+}
+
+MotionMetrics metrics(const Skeleton& s, const BakedClip& clip, const BakedClip* source,
+                      const std::vector<FootContact>& contacts, Vec3 velocity) {
+  MotionMetricsInput in;
+  in.skeleton = &s;
+  in.frames = clip.frames;
+  in.times = clip.times;
+  if (source) in.source_frames = source->frames;
+  in.looping = false;
+  in.ground.velocity = velocity;
+  in.feet = {MetricsFoot{{BonePoint{s.find("foot_l"), Vec3::Zero()},
+                          BonePoint{s.find("toe_l"), Vec3::Zero()}}},
+             MetricsFoot{{BonePoint{s.find("foot_r"), Vec3::Zero()},
+                          BonePoint{s.find("toe_r"), Vec3::Zero()}}}};
+  in.contacts = contacts;
+  in.legs = {MetricsLeg{s.find("thigh_l"), s.find("calf_l"), s.find("foot_l")},
+             MetricsLeg{s.find("thigh_r"), s.find("calf_r"), s.find("foot_r")}};
+  auto m = compute_motion_metrics(in);
+  REQUIRE(m);
+  return *m;
+}
+
+float max_contact_skate(const MotionMetrics& m) {
+  float worst = 0.0f;
+  for (const ContactMetrics& c : m.contacts) worst = std::max(worst, c.skate);
+  return worst;
+}
+
+BakeResult bake_graph(const CompiledGraphPtr& g, const Walker& w = walker()) {
+  BakeOptions o;
+  o.fps = 30.0f;
+  return bake(g, w.clips[0], o);
+}
+
+}  // namespace
+
+TEST_CASE("FootPlant: the walker's sliding feet stay planted, nothing else changes",
+          "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  const CompiledGraphPtr source_graph =
+      test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry());
+  const CompiledGraphPtr g = test::compile_ok(graph_text("", ""), s, w.clips, ik_registry());
+  const BakeResult src = bake_graph(source_graph);
+  const BakeResult out = bake_graph(g);
+  const std::vector<FootContact> contacts = planted_runs(out, g);
+  REQUIRE(contacts.size() >= 2);
+  for (int k = 0; k < 2; ++k) {
+    int count = 0;
+    for (const FootContact& c : contacts) count += c.foot == k;
+    CHECK(count >= 1);
+  }
+  const MotionMetrics before = metrics(s, src.clip, nullptr, contacts, Vec3::Zero());
+  const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero());
+  INFO("skate before " << max_contact_skate(before) << " after " << max_contact_skate(after));
+  CHECK(max_contact_skate(before) >= 0.01f);  // centimetres of designed slide
+  CHECK(max_contact_skate(after) <= 1e-3f);
+  CHECK(after.max_penetration <= before.max_penetration + 1e-3f);
+  CHECK(after.peak_angular_acceleration <= 1.1f * before.peak_angular_acceleration);
+  // Bones keep their lengths; only the pelvis moves against its parent (root -> hips).
+  if (after.max_bone_length_change > 1e-4f)
+    CHECK(s.names[after.max_bone_length_change_joint] == "hips");
+  // Joints outside the legs and the pelvis are the source's, bit for bit.
+  const int joints = s.joint_count();
+  std::vector<char> leg(static_cast<std::size_t>(joints), 0);
+  for (const char* name : {"hips", "thigh_l", "calf_l", "foot_l", "thigh_r", "calf_r", "foot_r"})
+    leg[static_cast<std::size_t>(s.find(name))] = 1;
+  for (std::size_t f = 0; f < out.clip.times.size(); ++f)
+    for (int j = 0; j < joints; ++j) {
+      if (leg[static_cast<std::size_t>(j)]) continue;
+      const Transform& a = out.clip.frames[f * joints + j];
+      const Transform& b = src.clip.frames[f * joints + j];
+      REQUIRE(a.rotation.coeffs() == b.rotation.coeffs());
+      REQUIRE(a.translation == b.translation);
+    }
+  // A root-motion clip has no ground motion.
+  CHECK(std::get<Vec3>(
+            GraphInstance(g).output_value(
+                g->find_node("plant"),
+                g->nodes()[g->find_node("plant")].descriptor().find_output("ground_velocity")))
+            .norm() == 0.0f);
+}
+
+TEST_CASE("FootPlant: an in-place walk, kept in place or turned into root motion",
+          "[plugin][foot_plant]") {
+  const Walker& w = in_place_walker();
+  const Skeleton& s = w.skeleton;
+  const CompiledGraphPtr source_graph =
+      test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry());
+  const BakeResult src = bake_graph(source_graph, w);
+  for (const char* mode : {"in_place", "root_motion"}) {
+    INFO(mode);
+    const CompiledGraphPtr g = test::compile_ok(
+        graph_text("", std::string(R"("output": ")") + mode + "\""), s, w.clips, ik_registry());
+    const BakeResult out = bake_graph(g, w);
+    const auto& vx = trace(out, g, "planted_feet").values;
+    REQUIRE(vx.size() == out.clip.times.size());
+    GraphInstance probe(g);
+    Pose pose(s);
+    probe.evaluate(FrameContext{.time = 0.1f}, pose);
+    const int plant = g->find_node("plant");
+    const Vec3 velocity = std::get<Vec3>(
+        probe.output_value(plant, g->nodes()[plant].descriptor().find_output("ground_velocity")));
+    const Vec3 output_velocity = std::get<Vec3>(
+        probe.output_value(plant, g->nodes()[plant].descriptor().find_output("output_velocity")));
+    // The walker walks at 1 m/s along +Z: held in place, its stance feet slide back at that speed.
+    // (its stance feet also slide by design: up to 0.15 m/s more)
+    CHECK(std::abs(velocity.z() + 1.0f) < 0.15f);
+    CHECK(std::abs(velocity.x()) < 0.05f);
+    const std::vector<FootContact> contacts = planted_runs(out, g);
+    REQUIRE(contacts.size() >= 2);
+    const MotionMetrics before = metrics(s, src.clip, nullptr, contacts, velocity);
+    const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, output_velocity);
+    INFO("skate before " << before.total_skate << " after " << after.total_skate);
+    CHECK(after.total_skate <= 0.1f * before.total_skate);
+    CHECK(max_contact_skate(after) <= 1e-3f);
+    if (std::string(mode) == "root_motion") {
+      CHECK(output_velocity.norm() == 0.0f);
+      // The root travels forwards at the walking speed.
+      const int root = s.find("root");
+      const float travel =
+          out.clip.frames[(out.clip.times.size() - 1) * s.joint_count() + root].translation.z() -
+          out.clip.frames[static_cast<std::size_t>(root)].translation.z();
+      CHECK(travel == Approx(-velocity.z() * out.clip.times.back()).epsilon(1e-3));
+    } else {
+      CHECK(output_velocity == velocity);
+    }
+  }
+}
+
+TEST_CASE("FootPlant: planted feet follow a sloped plane, the pelvis follows the ground",
+          "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  const CompiledGraphPtr source_graph =
+      test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry());
+  // A 5 degree slope rising along +Z, through the origin.
+  const float angle = 5.0f * 3.14159265f / 180.0f;
+  const Vec3 normal(0.0f, std::cos(angle), -std::sin(angle));
+  const CompiledGraphPtr g = test::compile_ok(
+      graph_text("", R"("ground_normal": )" + test::vec_text(normal)), s, w.clips, ik_registry());
+  const BakeResult src = bake_graph(source_graph);
+  const BakeResult out = bake_graph(g);
+  const int joints = s.joint_count();
+  const std::vector<FootContact> contacts = planted_runs(out, g);
+  REQUIRE_FALSE(contacts.empty());
+  std::vector<Mat4> a(static_cast<std::size_t>(joints)), b(static_cast<std::size_t>(joints));
+  for (const FootContact& c : contacts) {
+    const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
+    for (int f = c.first; f <= c.last; ++f) {
+      local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints), a);
+      local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints), b);
+      const Vec3 p = test::position(a[ankle]);
+      const Vec3 q = test::position(b[ankle]);
+      // Height above the slope (measured straight up) equals the source's above flat ground.
+      const float ground = p.z() * std::tan(angle);
+      INFO("frame " << f << " foot " << c.foot);
+      CHECK(std::abs((p.y() - ground) - q.y()) <= 1e-3f);
+    }
+  }
+}
+
+TEST_CASE("FootPlant and FootContacts: contacts written in the graph are honoured",
+          "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const CompiledGraphPtr g = test::compile_ok(
+      graph_text("", R"("contacts": [{"foot": 0, "start": 0.2, "end": 0.5}], "blend_time": 0.1)"),
+      w.skeleton, w.clips, ik_registry());
+  const BakeResult out = bake_graph(g);
+  const auto& contact = trace(out, g, "contact_1").values;
+  const auto& weight = trace(out, g, "weight_1").values;
+  for (std::size_t f = 0; f < out.clip.times.size(); ++f) {
+    const float t = out.clip.times[f];
+    INFO("t " << t);
+    const bool inside = t >= 0.2f - 1e-5f && t <= 0.5f + 1e-5f;
+    if (std::abs(t - 0.2f) > 1e-4f && std::abs(t - 0.5f) > 1e-4f)
+      CHECK((contact[f] != 0.0f) == inside);
+    if (t < 0.1f - 1e-4f || t > 0.6f + 1e-4f) CHECK(weight[f] == 0.0f);
+    if (inside) CHECK(weight[f] == 1.0f);
+  }
+
+  const CompiledGraphPtr c = test::compile_ok(
+      R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip"},
+          "contacts": {"type": "FootContacts", "foot": "foot_l",
+                       "contacts": [{"foot": 0, "start": 0.3, "end": 0.6}]},
+          "leg": {"type": "TwoBoneIK", "pose": "@clip", "tip": "foot_l",
+                  "target": "@contacts.planted", "alpha": "@contacts.weight"},
+          "out": {"type": "OutputPose", "pose": "@leg"}}})",
+      w.skeleton, w.clips, ik_registry());
+  GraphInstance instance(c);
+  Pose pose(w.skeleton);
+  const int node = c->find_node("contacts");
+  // Driving a TwoBoneIK: the ankle stands on the planted point through the contact.
+  const int ankle = w.skeleton.find("foot_l");
+  instance.evaluate(FrameContext{.time = 0.3f}, pose);
+  const Vec3 planted = test::position(pose.model[ankle]);
+  for (float t : {0.35f, 0.45f, 0.55f}) {
+    instance.evaluate(FrameContext{.time = t}, pose);
+    CHECK(std::get<bool>(instance.output_value(node, 0)));
+    CHECK(std::get<float>(instance.output_value(node, 1)) == 1.0f);
+    CHECK((test::position(pose.model[ankle]) - planted).norm() <= 1e-4f);
+  }
+  instance.evaluate(FrameContext{.time = 0.9f}, pose);
+  CHECK_FALSE(std::get<bool>(instance.output_value(node, 0)));
+  CHECK(std::get<float>(instance.output_value(node, 1)) == 0.0f);
+}
+
+TEST_CASE("FootPlant: bad feet, contacts and bones are one line each", "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const auto errors = [&](const std::string& json) {
+    return test::compile_errors(json, w.skeleton, w.clips, ik_registry());
+  };
+  const auto one = [](const std::vector<std::string>& lines, const std::string& text) {
+    INFO(lines.size() << " lines; first: " << (lines.empty() ? "" : lines[0]));
+    REQUIRE(lines.size() == 1);
+    CHECK(lines[0].find(text) != std::string::npos);
+  };
+  one(errors(R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip"},
+      "plant": {"type": "FootPlant", "pose": "@clip", "feet": []},
+      "out": {"type": "OutputPose", "pose": "@plant"}}})"),
+      "nodes.plant.feet: no feet");
+  one(errors(graph_text("", R"("contacts": [{"foot": 2, "start": 0.1, "end": 0.2}])")),
+      "nodes.plant.contacts[0].foot: foot 2 is not one of the 2 feet");
+  one(errors(graph_text("", R"("contacts": [{"foot": 0, "start": 0.1, "end": 9}])")),
+      "nodes.plant.contacts[0]: the contact");
+  one(errors(graph_text("", R"("pelvis": "thigh_l")")), "nodes.plant.pelvis");
+  one(errors(graph_text("", R"("clip": "Run")")), "nodes.plant.clip: clip \"Run\" not found");
+  const auto bad_bone = errors(R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip"},
+      "plant": {"type": "FootPlant", "pose": "@clip", "feet": [{"bone": "foot_x"}]},
+      "out": {"type": "OutputPose", "pose": "@plant"}}})");
+  REQUIRE(bad_bone.size() == 1);
+  CHECK(bad_bone[0].find("feet[0].bone") != std::string::npos);
+  CHECK(bad_bone[0].find("foot_l") != std::string::npos);  // the nearest names
+}
+
+}  // namespace ikg
