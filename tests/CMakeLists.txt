@@ -24,13 +24,15 @@ function(ikg_add_test_suite layer)
   add_dependencies(ikg_${layer}_tests ikgraph ikg_sample_character)
   # Test cases tagged [validator] run the Khronos glTF-Validator from tests/node, so they wait for
   # its `npm ci` fixture and carry the node label (one label: Catch.cmake flattens lists).
-  catch_discover_tests(ikg_${layer}_tests TEST_SPEC "~[validator]" PROPERTIES LABELS ${layer})
+  catch_discover_tests(ikg_${layer}_tests TEST_SPEC "~[validator]~[chromium]" PROPERTIES LABELS ${layer})
   catch_discover_tests(ikg_${layer}_tests TEST_SPEC "[validator]"
                        PROPERTIES LABELS node FIXTURES_REQUIRED node_modules)
+  # [chromium]: pages rendered in headless Chromium (skipped with a message where it is absent).
+  catch_discover_tests(ikg_${layer}_tests TEST_SPEC "[chromium]" PROPERTIES LABELS chromium)
 endfunction()
 
 ikg_add_test_suite(runtime)
-ikg_add_test_suite(tools)
+ikg_add_test_suite(tools ikgraph_report)
 ikg_add_test_suite(samples)
 # The samples tests run the character generator itself to check that its output is reproducible.
 target_compile_definitions(ikg_samples_tests PRIVATE IKG_MAKE_WALKER_EXE="$<TARGET_FILE:ikg_make_walker>")

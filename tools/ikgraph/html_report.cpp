@@ -11,7 +11,7 @@ namespace ikg::cli {
 namespace {
 
 constexpr double plot_width = 760.0;
-constexpr double left = 60.0, right = 16.0;
+constexpr double left = 60.0, right = 24.0;
 constexpr double panel_height = 120.0, panel_top = 26.0, panel_bottom = 26.0;
 
 std::string num(double v) {
@@ -126,8 +126,8 @@ std::string line_plot(const std::string& id, const std::string& title, const std
     for (double t : xt)
       s += "<text class=\"tick\" x=\"" + num(x_of(t)) + "\" y=\"" + num(top + panel_height + 14) +
            "\" text-anchor=\"middle\">" + tick_label(t, xstep) + "</text>\n";
-    s += "<text class=\"axis\" x=\"" + num(left + w) + "\" y=\"" + num(top + panel_height + 14) +
-         "\" text-anchor=\"end\">s</text>\n";
+    s += "<text class=\"axis\" x=\"" + num(left + w + 6) + "\" y=\"" + num(top + panel_height + 14) +
+         "\">s</text>\n";
     s += "<text class=\"axis\" x=\"" + num(left - 4) + "\" y=\"" + num(top - 8) +
          "\" text-anchor=\"end\">" + escape(units) + "</text>\n";
     for (const auto& [cls, v] : {std::pair{"source", f.source}, std::pair{"baked", f.baked}}) {

@@ -10,7 +10,9 @@
 #include "cli.h"
 #include "graph_job.h"
 #include "ikg/graph/baker.h"
+#include "html_report.h"
 #include "ikg/runtime/exr.h"
+#include "quality_report.h"
 
 namespace ikg::cli {
 namespace {
@@ -25,6 +27,8 @@ struct BakeCommandOptions {
   bool all_clips = false;
   float fps = 0.0f;
   std::string report;
+  std::string html;  // --html: the quality report as a page
+  std::string feet;  // --feet ANKLE[:TOE],...: the feet the quality report measures
   std::string suffix = "_ik";
   bool replace = false;
 };
@@ -107,6 +111,23 @@ Status write_text_atomically(const std::filesystem::path& path, const std::strin
   return Ok{};
 }
 
+// --report and --html name files of their own: not a folder, not another file of this bake.
+int check_report_paths(const BakeCommandOptions& o) {
+  std::error_code ec;
+  for (const auto& [option, path] : {std::pair{"--report", &o.report}, std::pair{"--html", &o.html}}) {
+    if (path->empty()) continue;
+    const std::filesystem::path p(*path);
+    if (p.filename().empty() || std::filesystem::is_directory(p))
+      return fail(Error{std::string(option) + ": " + *path + " is not a file name"});
+    const bool clash = p == std::filesystem::path(o.exr) ||
+                       (option == std::string("--html") && p == o.report) ||
+                       std::filesystem::equivalent(o.input, p, ec) || p == std::filesystem::path(o.output);
+    if (clash)
+      return fail(Error{std::string(option) + ": " + *path + " would overwrite another file of this bake"});
+  }
+  return exit_ok;
+}
+
 int run_bake(const BakeCommandOptions& o) {
   if (o.fps < 0.0f || o.fps > 1000.0f)
     return fail(Error{"--fps: " + std::to_string(o.fps) + " is outside (0, 1000]"});
@@ -117,6 +138,7 @@ int run_bake(const BakeCommandOptions& o) {
     return fail(Error{o.output + ": the output would overwrite the input"});
   if (!o.exr.empty() && std::filesystem::path(o.exr).filename().empty())
     return fail(Error{"--exr: " + o.exr + " is not a file name"});
+  if (const int code = check_report_paths(o); code != exit_ok) return code;
 
   auto prepared = prepare_graph(o.graph, o.input, o.skin);
   if (!prepared) return fail(prepared.error());
@@ -150,6 +172,15 @@ int run_bake(const BakeCommandOptions& o) {
   report["output"] = o.output;
   report["skeleton"] = job.target_skeleton().name;
   report["clips"] = nlohmann::ordered_json::array();
+  // Motion quality, source against baked: when a report or a page is asked for, or feet given.
+  const bool measure = !o.report.empty() || !o.html.empty() || !o.feet.empty();
+  std::vector<ReportFoot> feet;
+  if (!o.feet.empty()) {
+    auto parsed = parse_feet(o.feet, job.target_skeleton(), "--feet");
+    if (!parsed) return fail(parsed.error());
+    feet = std::move(*parsed);
+  }
+  std::vector<MeasuredBake> measured;
   for (int index : clip_indices) {
     const Clip& clip = job.clips[index];
     auto graph = index == 0 ? Result<CompiledGraphPtr>(job.graph) : job.compile_for(index);
@@ -167,6 +198,13 @@ int run_bake(const BakeCommandOptions& o) {
                                {"nodes", node_report(**graph, result)}});
     std::printf("%s: \"%s\" -> \"%s\", %zu frames\n", o.output.c_str(), clip.name.c_str(),
                 result.clip.name.c_str(), result.clip.times.size());
+    if (measure) {
+      auto m = measure_bake(clip, **graph, &job.graph_file, result, feet);
+      if (!m) return fail(Error{o.input + ": " + clip.name + ": " + m.error().message});
+      report["clips"].back()["quality"] = quality_json(m->report, job.target_skeleton());
+      std::printf("%s", quality_table(m->report, job.target_skeleton()).c_str());
+      measured.push_back(std::move(*m));
+    }
     baked.push_back(std::move(result.clip));
     baked_fps.push_back(o.fps > 0.0f ? o.fps : key_rate(clip));
     source_names.push_back(clip.name);
@@ -204,6 +242,20 @@ int run_bake(const BakeCommandOptions& o) {
   if (!o.report.empty()) {
     if (auto written = write_text_atomically(o.report, report.dump(2) + "\n"); !written)
       return undo(written.error());
+    written_paths.emplace_back(o.report);
+  }
+  if (!o.html.empty()) {
+    std::vector<HtmlClip> pages;
+    for (std::size_t i = 0; i < measured.size(); ++i)
+      pages.push_back(HtmlClip{source_names[i], baked[i].name, baked[i].times,
+                               measured[i].source_frames, baked[i].frames, &measured[i].report});
+    const std::string title = "ikgraph bake: " + std::filesystem::path(o.graph).filename().string() +
+                              " on " + std::filesystem::path(o.input).filename().string();
+    if (auto written = write_text_atomically(o.html, html_report(title, job.target_skeleton(), pages));
+        !written)
+      return undo(written.error());
+    written_paths.emplace_back(o.html);
+    std::printf("%s: quality report page\n", o.html.c_str());
   }
   return exit_ok;
 }
@@ -225,7 +277,14 @@ void add_bake_command(CLI::App& app, Run& run) {
   auto* all = cmd->add_flag("--all-clips", o->all_clips, "Bake every clip");
   clip->excludes(all);
   cmd->add_option("--fps", o->fps, "Frame rate (default: the clip's key rate, else 30)");
-  cmd->add_option("--report", o->report, "Write a JSON report: per node and clip");
+  cmd->add_option("--report", o->report,
+                  "Write a JSON report: per node and clip, and the motion-quality metrics of the "
+                  "source and the baked clip");
+  cmd->add_option("--html", o->html,
+                  "Write the motion-quality report as a self-contained HTML page (plots, filmstrip)");
+  cmd->add_option("--feet", o->feet,
+                  "Feet the quality report measures, ANKLE[:TOE],... (default: the graph's "
+                  "FootPlant node, else the legs guessed from the skeleton)");
   auto* suffix = cmd->add_option("--suffix", o->suffix,
                                  "Add baked clips beside the source, named source + suffix")
                      ->capture_default_str();

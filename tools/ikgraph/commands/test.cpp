@@ -16,6 +16,7 @@
 #include "ikg/graph/baker.h"
 #include "ikg/runtime/forward_kinematics.h"
 #include "ikg/runtime/sampling.h"
+#include "quality_report.h"
 
 namespace ikg::cli {
 namespace {
@@ -115,6 +116,29 @@ struct Spec {
   json body;
 };
 
+// The spec's "feet" for the metrics: "ANKLE[:TOE],..." or [{"bone": ANKLE, "toe": TOE}, ...];
+// none: the graph's FootPlant node, else the legs guessed from the skeleton.
+Result<std::vector<ReportFoot>> spec_feet(const std::string& name, const json& s,
+                                          const Skeleton& skeleton) {
+  if (!s.contains("feet")) return std::vector<ReportFoot>{};
+  const json& f = s["feet"];
+  std::string text;
+  if (f.is_string()) {
+    text = f.get<std::string>();
+  } else if (f.is_array() && !f.empty()) {
+    for (const json& r : f) {
+      if (!r.is_object() || !r.contains("bone") || !r["bone"].is_string() ||
+          (r.contains("toe") && !r["toe"].is_string()))
+        return Error{name + ": feet: expected [{\"bone\": ankle, \"toe\": toe}, ...]"};
+      text += (text.empty() ? "" : ",") + r["bone"].get<std::string>() +
+              (r.contains("toe") ? ":" + r["toe"].get<std::string>() : "");
+    }
+  } else {
+    return Error{name + ": feet: expected \"ANKLE:TOE,...\" or [{\"bone\": ankle, \"toe\": toe}, ...]"};
+  }
+  return parse_feet(text, skeleton, name + ": feet");
+}
+
 // Runs one spec; returns false on bad input (already reported).
 bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally) {
   const std::string& name = spec.file;
@@ -180,6 +204,7 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally) {
              std::span(baked.clip.frames).subspan(f * joints, joints));
   }
 
+  std::optional<MeasuredBake> measured;  // the motion-quality metrics, on the first metric expectation
   for (std::size_t e = 0; e < s["expect"].size(); ++e) {
     const json& x = s["expect"][e];
     const std::string where = name + ": expect[" + std::to_string(e) + "]";
@@ -392,8 +417,60 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally) {
              where + " equals the source" + which + ": largest difference " + fmt(worst) +
                  (worst_joint.empty() ? "" : " (" + worst_joint + ")") + " (tolerance " +
                  fmt(tolerance) + ")");
+    } else if (x.contains("metric")) {
+      if (!x["metric"].is_string())
+        return fail(Error{where + ".metric: expected a metric name"}), false;
+      if (!measured) {
+        auto feet = spec_feet(name, s, skeleton);
+        if (!feet) return fail(feet.error()), false;
+        auto m = measure_bake(clip, **graph_for_clip, &job.graph_file, baked, std::move(*feet),
+                              "the spec's feet");
+        if (!m) return fail(Error{name + ": " + m.error().message}), false;
+        measured = std::move(*m);
+      }
+      const std::string metric = x["metric"].get<std::string>();
+      const std::optional<double> value = metric_value(measured->report.baked, metric);
+      if (!value) {
+        std::string names;
+        for (const MetricInfo& m : metric_list()) names += (names.empty() ? "" : ", ") + std::string(m.name);
+        return fail(Error{where + ".metric: \"" + metric + "\" is not a metric (" + names + ")"}), false;
+      }
+      const double source = *metric_value(measured->report.source, metric);
+      bool any = false;
+      for (const char* bound : {"max", "min", "max_ratio_to_source", "reduction_at_least"}) {
+        if (!x.contains(bound)) continue;
+        if (!x[bound].is_number())
+          return fail(Error{where + "." + bound + ": expected a number"}), false;
+        any = true;
+        const double limit = x[bound].get<double>();
+        const std::string b = bound;
+        std::string what = where + " " + metric + " " + fmt(*value) + " (source " + fmt(source) + ")";
+        bool pass = false;
+        if (b == "max" || b == "min") {
+          pass = b == "max" ? *value <= limit : *value >= limit;
+          what += "; " + b + " " + fmt(limit);
+        } else if (b == "max_ratio_to_source") {
+          // A zero source allows only zero: any other value is infinitely many times larger.
+          const double ratio = source != 0.0 ? *value / source
+                               : (*value == 0.0 ? 1.0 : std::numeric_limits<double>::infinity());
+          pass = ratio <= limit;
+          what += ": " + fmt(ratio) + " x the source; max_ratio_to_source " + fmt(limit);
+        } else {
+          // Nothing to reduce when the source is zero: a zero result passes.
+          const double reduction = source != 0.0 ? 1.0 - *value / source
+                                   : (*value == 0.0 ? 1.0 : -std::numeric_limits<double>::infinity());
+          pass = reduction >= limit;
+          what += ": reduced by " + fmt(100.0 * reduction) + "%; reduction_at_least " +
+                  fmt(100.0 * limit) + "%";
+        }
+        report(tally, pass && std::isfinite(*value), what);
+      }
+      if (!any)
+        return fail(Error{where + ": a metric expectation needs max, min, max_ratio_to_source or "
+                                  "reduction_at_least"}),
+               false;
     } else {
-      return fail(Error{where + ": unknown expectation (bone, snapshot or equals_source; see README.md, Graph tests)"}), false;
+      return fail(Error{where + ": unknown expectation (bone, snapshot, equals_source or metric; see docs/graph-tests.md)"}), false;
     }
   }
   return true;

@@ -1,0 +1,356 @@
+// The bake's motion-quality report: metrics of the source and the baked clip on the same contacts,
+// the JSON, the table, `ikgraph test` metric bounds, and the HTML page (rendered in headless
+// Chromium where it is installed).
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "html_report.h"
+#include "quality_report.h"
+#include "support/test_support.h"
+
+namespace fs = std::filesystem;
+using ikg::test::run_ikgraph;
+
+namespace {
+
+using namespace ikg;
+
+// Two floating feet under a root: root, foot_l, toe_l, foot_r, toe_r. The ankles stand 5 cm above
+// the ground when planted, the toes 4 cm below their ankle and 10 cm ahead.
+Skeleton two_feet() {
+  Skeleton s;
+  s.names = {"root", "foot_l", "toe_l", "foot_r", "toe_r"};
+  s.parents = {-1, 0, 1, 0, 3};
+  s.subtree_end = {5, 3, 3, 5, 5};
+  const Vec3 rest[] = {Vec3::Zero(), Vec3(0.1f, 0.05f, 0), Vec3(0, -0.04f, 0.1f),
+                       Vec3(-0.1f, 0.05f, 0), Vec3(0, -0.04f, 0.1f)};
+  for (int j = 0; j < 5; ++j) {
+    Transform t;
+    t.translation = rest[j];
+    s.rest.push_back(t);
+    s.inverse_bind.push_back(Mat4::Identity());
+    s.gltf_node.push_back(j);
+    s.in_skin.push_back(1);
+  }
+  return s;
+}
+
+struct Motion {
+  std::vector<float> times;
+  std::vector<Transform> frames;
+};
+
+// A looping step-in-place cycle of 31 frames at 30 fps (frame 30 repeats frame 0). The left foot
+// stands on frames 25..30 and 0..9 (across the seam), the right on 10..24; the other foot is 20 cm
+// up. A planted foot slides `slide` metres per frame forward (+Z) and swings back in the air.
+Motion step_in_place(const Skeleton& s, float slide) {
+  Motion m;
+  const int n = 31;
+  for (int f = 0; f < n; ++f) {
+    m.times.push_back(f / 30.0f);
+    std::vector<Transform> pose = s.rest;
+    const bool left_down = f >= 25 || f <= 9;
+    const int left_step = f >= 25 ? f - 25 : f + 5;  // 0..14 over the contact; frames 0 and 30 agree
+    const float left_swing = (f - 10) / 15.0f;        // 0..1 over frames 10..25
+    pose[1].translation = left_down ? Vec3(0.1f, 0.05f, slide * left_step)
+                                    : Vec3(0.1f, 0.25f, slide * 14 * (1.0f - left_swing));
+    const bool right_down = f >= 10 && f <= 24;
+    const int right_step = f - 10;  // 0..14
+    const float right_swing = (f >= 25 ? f - 25 : f + 5) / 15.0f;  // 0..1 over frames 25..40 (= 10)
+    pose[3].translation = right_down ? Vec3(-0.1f, 0.05f, -0.2f + slide * right_step)
+                                     : Vec3(-0.1f, 0.25f, -0.2f + slide * 14 * (1.0f - right_swing));
+    m.frames.insert(m.frames.end(), pose.begin(), pose.end());
+  }
+  return m;
+}
+
+cli::QualityReport measure(const Skeleton& s, const Motion& source, const Motion& baked) {
+  auto feet = cli::parse_feet("foot_l:toe_l,foot_r:toe_r", s, "feet");
+  REQUIRE(feet.ok());
+  cli::QualityInput in;
+  in.skeleton = &s;
+  in.times = source.times;
+  in.source_frames = source.frames;
+  in.baked_frames = baked.frames;
+  in.feet = *feet;
+  auto r = cli::compute_quality_report(in);
+  if (!r) FAIL(r.error().message);
+  return *r;
+}
+
+std::string shell_quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+
+int line_count(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+int count(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("quality report: a known slide is measured on every contact, the seam contact as one",
+          "[tools][quality]") {
+  const Skeleton s = two_feet();
+  const Motion source = step_in_place(s, 0.001f);
+  const cli::QualityReport r = measure(s, source, source);
+  CHECK(r.looping);
+  CHECK(r.feet_from == "--feet");
+  CHECK(r.source_ground.velocity.norm() == 0.0f);  // 3 cm/s of slide is snapped to a still ground
+  REQUIRE(r.source.contacts.size() == 2);
+  bool wrapped = false;
+  for (const ContactMetrics& c : r.source.contacts) {
+    // Every step of a planted foot slides 1 mm: the skate is 1 mm per step of the contact, none
+    // across the seam of the loop (frames 30 and 0 are one pose).
+    const int steps = c.last >= c.first ? c.last - c.first : (30 - c.first) + c.last;
+    INFO("contact of foot " << c.foot << ": frames " << c.first << ".." << c.last);
+    CHECK(steps >= 10);
+    CHECK(c.skate == Approx(0.001 * steps).margin(1e-5));
+    CHECK(c.max_float == Approx(0.0).margin(1e-6));
+    if (c.foot == 0) {
+      wrapped = c.last < c.first;
+      CHECK((c.first >= 25 && c.last <= 9));
+    } else {
+      CHECK((c.first >= 10 && c.last <= 24));
+    }
+  }
+  CHECK(wrapped);
+  CHECK(r.source.total_skate == Approx(r.source.contacts[0].skate + r.source.contacts[1].skate));
+  CHECK(cli::max_contact_skate(r.source) ==
+        Approx(std::max(r.source.contacts[0].skate, r.source.contacts[1].skate)));
+  CHECK(r.source.max_penetration == 0.0f);  // the toes stay 1 cm up
+  REQUIRE(r.series.size() == 2);
+  CHECK(r.series[0].source_height[0] == Approx(0.05f));
+  CHECK(r.series[0].source_height[15] == Approx(0.25f));
+  CHECK(r.planted_height[0] == Approx(0.05f));
+}
+
+TEST_CASE("quality report: an unchanged clip measures the same before and after",
+          "[tools][quality]") {
+  const Skeleton s = two_feet();
+  const Motion source = step_in_place(s, 0.001f);
+  const cli::QualityReport r = measure(s, source, source);
+  for (const cli::MetricInfo& m : cli::metric_list()) {
+    INFO(m.name);
+    CHECK(*cli::metric_value(r.baked, m.name) == *cli::metric_value(r.source, m.name));
+  }
+  CHECK(r.baked.max_rotation_deviation == 0.0f);
+  CHECK(cli::metric_value(r.baked, "no_such_metric") == std::nullopt);
+  // The JSON states both, and the contacts on which both were measured.
+  const auto j = cli::quality_json(r, s);
+  CHECK(j["source"] == j["baked"]);
+  REQUIRE(j["contacts"].size() == 2);
+  CHECK(j["contacts"][0]["source_skate"] == j["contacts"][0]["baked_skate"]);
+  CHECK(j["feet"][0]["ankle"] == "foot_l");
+  CHECK(j["feet"][0]["toe"] == "toe_l");
+}
+
+TEST_CASE("quality report: a fixed slide shows as skate before and none after", "[tools][quality]") {
+  const Skeleton s = two_feet();
+  const Motion source = step_in_place(s, 0.001f);
+  const Motion fixed = step_in_place(s, 0.0f);
+  const cli::QualityReport r = measure(s, source, fixed);
+  REQUIRE(r.baked.contacts.size() == r.source.contacts.size());
+  CHECK(r.source.total_skate > 0.02f);
+  CHECK(r.baked.total_skate == Approx(0.0).margin(1e-6));
+  CHECK(r.baked.max_rotation_deviation == 0.0f);  // translations only
+  const std::string table = cli::quality_table(r, s);
+  CHECK(count(table, "\n") <= 14);  // short
+  CHECK(table.find("skate, total") != std::string::npos);
+  CHECK(table.find("foot_l, foot_r (--feet)") != std::string::npos);
+}
+
+TEST_CASE("quality report: --feet names bones of the skeleton", "[tools][quality]") {
+  const Skeleton s = two_feet();
+  CHECK(cli::parse_feet("foot_l", s, "--feet").ok());
+  const auto unknown = cli::parse_feet("foot_l:toe_x", s, "--feet");
+  REQUIRE_FALSE(unknown.ok());
+  CHECK(unknown.error().message == "--feet: \"toe_x\" not in the skeleton");
+  CHECK_FALSE(cli::parse_feet("foot_l,", s, "--feet").ok());
+  CHECK_FALSE(cli::parse_feet("foot_l:", s, "--feet").ok());
+}
+
+TEST_CASE("html report: plots, shaded contacts and a filmstrip, self-contained and stable",
+          "[tools][quality][html]") {
+  const Skeleton s = two_feet();
+  const Motion source = step_in_place(s, 0.001f);
+  const Motion fixed = step_in_place(s, 0.0f);
+  const cli::QualityReport r = measure(s, source, fixed);
+  const cli::HtmlClip clip{"Step", "Step_ik", source.times, source.frames, fixed.frames, &r};
+  const std::string page = cli::html_report("test", s, std::span(&clip, 1));
+  CHECK(page == cli::html_report("test", s, std::span(&clip, 1)));
+  for (const char* id : {"foot-height", "foot-speed", "skate-per-contact", "filmstrip"})
+    CHECK(count(page, std::string("<svg id=\"") + id + "\"") == 1);
+  // Two panels per plot (one per foot), each with a source and a baked line.
+  CHECK(count(page, "<polyline class=\"source\"") == 4);
+  CHECK(count(page, "<polyline class=\"baked\"") == 4);
+  // Contacts shaded on both plots: the wrapping one as two intervals.
+  CHECK(count(page, "<rect class=\"contact\"") == 2 * 3);
+  CHECK(count(page, "<rect class=\"bar source\"") == 2);
+  CHECK(count(page, "<g class=\"cell\"") == 10);
+  CHECK(page.find("http") == std::string::npos);
+  CHECK(page.find("<script") == std::string::npos);
+  CHECK(page.find("nan") == std::string::npos);
+}
+
+TEST_CASE("bake --report and --html measure the walker before and after", "[tools][quality][cli]") {
+  ikg::test::TempDir dir;
+  const auto input = ikg::test::sample_character();
+  const std::string identity = std::string(IKG_SOURCE_DIR) + "/samples/graphs/identity.json";
+  const auto bake = [&](const std::string& graph, const std::string& tag) {
+    return run_ikgraph("bake " + shell_quoted(fs::path(graph)) + " --input " + shell_quoted(input) + " --output " +
+                       shell_quoted(dir / (tag + ".glb")) + " --report " + shell_quoted(dir / (tag + ".json")) +
+                       " --html " + shell_quoted(dir / (tag + ".html")));
+  };
+  const auto r = bake(identity, "id");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.out.find("skate, total") != std::string::npos);
+  CHECK(r.out.find("guessed from the skeleton") != std::string::npos);
+  const auto report = nlohmann::json::parse(ikg::test::read_file(dir / "id.json"));
+  const auto& q = report["clips"][0]["quality"];
+  // The bundled walker slides its planted feet by centimetres on purpose (samples/README.md).
+  CHECK(q["feet"].size() == 2);
+  CHECK(q["source"]["contacts"].get<int>() >= 2);
+  CHECK(q["source"]["max_contact_skate"].get<double>() > 0.02);
+  CHECK(q["ground_velocity"]["source_speed"] == q["ground_velocity"]["baked_speed"]);
+  // The identity graph changes nothing: the same numbers after.
+  for (const char* m : {"total_skate", "max_contact_skate", "max_penetration", "max_float",
+                        "peak_angular_acceleration", "max_leg_extension", "max_bone_length_change"})
+    CHECK(q["baked"][m] == q["source"][m]);
+  CHECK(q["baked"]["max_rotation_deviation"].get<double>() == Approx(0.0).margin(1e-6));
+
+  const std::string page = ikg::test::read_file(dir / "id.html");
+  CHECK(page.find("<svg id=\"foot-height\"") != std::string::npos);
+  CHECK(page.find("http") == std::string::npos);
+  // Same input, same bytes.
+  REQUIRE(bake(identity, "again").exit_code == 0);
+  CHECK(ikg::test::read_file(dir / "again.html") == page);
+
+  // A graph that moves the feet: the baked clip deviates from the source.
+  const auto fixed = bake(std::string(IKG_SOURCE_DIR) + "/samples/graphs/walker_legs_fixed.json", "fixed");
+  REQUIRE(fixed.exit_code == 0);
+  const auto f = nlohmann::json::parse(ikg::test::read_file(dir / "fixed.json"))["clips"][0]["quality"];
+  CHECK(f["baked"]["max_rotation_deviation"].get<double>() > 0.01);
+  CHECK(f["baked"]["total_skate"] != f["source"]["total_skate"]);
+}
+
+TEST_CASE("bake --html and --report path problems: one line, exit 2, nothing written",
+          "[tools][quality][cli]") {
+  ikg::test::TempDir dir;
+  const auto input = ikg::test::sample_character();
+  const std::string identity = std::string(IKG_SOURCE_DIR) + "/samples/graphs/identity.json";
+  const auto bake = [&](const std::string& extra) {
+    return run_ikgraph("bake " + shell_quoted(fs::path(identity)) + " --input " + shell_quoted(input) +
+                       " --output " + shell_quoted(dir / "out.glb") + " " + extra);
+  };
+  SECTION("a page in a folder that does not exist") {
+    const auto r = bake("--report " + shell_quoted(dir / "r.json") + " --html " +
+                        shell_quoted(dir / "missing" / "r.html"));
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("r.html") != std::string::npos);
+  }
+  SECTION("a report in a folder that does not exist") {
+    const auto r = bake("--report " + shell_quoted(dir / "missing" / "r.json") + " --html " +
+                        shell_quoted(dir / "r.html"));
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("r.json") != std::string::npos);
+  }
+  SECTION("a page over the output") {
+    const auto r = bake("--html " + shell_quoted(dir / "out.glb"));
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("--html") != std::string::npos);
+  }
+  SECTION("a page that is a folder") {
+    const auto r = bake("--html " + shell_quoted(dir.path()));
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+  }
+  SECTION("an unknown foot") {
+    const auto r = bake("--html " + shell_quoted(dir / "r.html") + " --feet foot_l:toe_x");
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("toe_x") != std::string::npos);
+  }
+  CHECK_FALSE(fs::exists(dir / "out.glb"));
+  CHECK_FALSE(fs::exists(dir / "r.json"));
+  CHECK_FALSE(fs::exists(dir / "r.html"));
+}
+
+TEST_CASE("ikgraph test: metric bounds pass and fail, one line each with the value and the bound",
+          "[tools][quality][graph_tests]") {
+  ikg::test::TempDir dir;
+  const std::string head = R"({"ikgraph_test": 1, "input": ")" + ikg::test::sample_character().string() +
+                           R"(", "graph": ")" + std::string(IKG_SOURCE_DIR) +
+                           R"(/samples/graphs/identity.json", "clip": "Walk", "feet": "foot_l:toe_l,foot_r:toe_r", "expect": )";
+  ikg::test::write_file(dir / "pass.test.json", head + R"([
+      {"metric": "max_rotation_deviation", "max": 1e-6},
+      {"metric": "peak_angular_acceleration", "max_ratio_to_source": 1.0},
+      {"metric": "max_contact_skate", "min": 0.01, "max": 0.5},
+      {"metric": "max_leg_extension", "max": 1.0}]})");
+  const auto pass = run_ikgraph("test " + shell_quoted(dir / "pass.test.json"));
+  INFO(pass.out << pass.err);
+  CHECK(pass.exit_code == 0);
+  CHECK(pass.out.find("5 passed, 0 failed") != std::string::npos);
+
+  ikg::test::write_file(dir / "fail.test.json", head + R"([
+      {"metric": "total_skate", "max": 0.001},
+      {"metric": "total_skate", "reduction_at_least": 0.9},
+      {"metric": "max_penetration", "max": 0.001}]})");
+  const auto fail = run_ikgraph("test " + shell_quoted(dir / "fail.test.json"));
+  INFO(fail.out << fail.err);
+  CHECK(fail.exit_code == 1);
+  CHECK(fail.out.find("1 passed, 2 failed") != std::string::npos);
+  CHECK(count(fail.out, "FAIL ") == 2);
+  CHECK(fail.out.find("expect[0] total_skate") != std::string::npos);
+  CHECK(fail.out.find("max 0.001") != std::string::npos);
+  CHECK(fail.out.find("reduction_at_least 90%") != std::string::npos);
+
+  ikg::test::write_file(dir / "bad.test.json", head + R"([{"metric": "skate"}]})");
+  const auto bad = run_ikgraph("test " + shell_quoted(dir / "bad.test.json"));
+  CHECK(bad.exit_code == 2);
+  CHECK(line_count(bad.err) == 1);
+  CHECK(bad.err.find("\"skate\" is not a metric") != std::string::npos);
+  ikg::test::write_file(dir / "nobound.test.json", head + R"([{"metric": "total_skate"}]})");
+  const auto nobound = run_ikgraph("test " + shell_quoted(dir / "nobound.test.json"));
+  CHECK(nobound.exit_code == 2);
+  CHECK(line_count(nobound.err) == 1);
+}
+
+TEST_CASE("html report renders in headless Chromium with its plots", "[tools][html][chromium]") {
+  if (std::system("command -v chromium >/dev/null 2>&1") != 0)
+    IKG_SKIP("chromium not installed (Debian package chromium)");
+  ikg::test::TempDir dir;
+  const std::string graph = std::string(IKG_SOURCE_DIR) + "/samples/graphs/walker_legs_fixed.json";
+  const auto r = run_ikgraph("bake " + shell_quoted(fs::path(graph)) + " --input " +
+                             shell_quoted(ikg::test::sample_character()) + " --output " +
+                             shell_quoted(dir / "o.glb") + " --html " + shell_quoted(dir / "page.html"));
+  REQUIRE(r.exit_code == 0);
+  // --dump-dom prints the DOM after parsing and layout: what a browser made of the page.
+  const std::string command =
+      "chromium --headless --no-sandbox --disable-gpu --no-first-run --user-data-dir=" +
+      shell_quoted(dir / "profile") + " --dump-dom " + shell_quoted("file://" + (dir / "page.html").string()) +
+      " > " + shell_quoted(dir / "dom.html") + " 2> " + shell_quoted(dir / "chromium.log");
+  const int status = std::system(command.c_str());
+  INFO(ikg::test::read_file(dir / "chromium.log"));
+  REQUIRE(status == 0);
+  const std::string dom = ikg::test::read_file(dir / "dom.html");
+  for (const char* id : {"foot-height", "foot-speed", "skate-per-contact", "filmstrip"})
+    CHECK(dom.find(std::string("<svg id=\"") + id + "\"") != std::string::npos);
+  CHECK(count(dom, "<polyline class=\"baked\"") >= 4);
+  CHECK(count(dom, "<rect class=\"contact\"") >= 2);
+  CHECK(count(dom, "class=\"stick baked\"") == 10);
+}
