@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "html_report.h"
 #include "ikg/runtime/exr.h"
 #include "quality_report.h"
+#include "reduce.h"
 
 namespace ikg::cli {
 namespace {
@@ -29,6 +31,9 @@ struct BakeCommandOptions {
   std::string report;
   std::string html;  // --html: the quality report as a page
   std::string feet;  // --feet ANKLE[:TOE],...: the feet the quality report measures
+  std::string reduce;  // --reduce TOL: key reduction, metres (not given: every frame a key)
+  std::string reduce_contacts;  // --reduce-contacts TOL
+  bool reduce_given = false, reduce_contacts_given = false;
   std::string suffix = "_ik";
   bool replace = false;
 };
@@ -129,6 +134,12 @@ int check_report_paths(const BakeCommandOptions& o) {
 }
 
 int run_bake(const BakeCommandOptions& o) {
+  if (o.reduce_given || o.reduce_contacts_given)
+    if (auto tolerances =
+            parse_reduce_options(o.reduce_given ? &o.reduce : nullptr,
+                                 o.reduce_contacts_given ? &o.reduce_contacts : nullptr);
+        !tolerances)
+      return fail(tolerances.error());
   if (o.fps < 0.0f || o.fps > 1000.0f)
     return fail(Error{"--fps: " + std::to_string(o.fps) + " is outside (0, 1000]"});
   if (!o.replace && o.suffix.empty())
@@ -190,14 +201,32 @@ int run_bake(const BakeCommandOptions& o) {
     result.clip.replaces = o.replace ? index : -1;
     result.clip.skeleton = job.skeleton;
     result.clip.source_clip = &job.document.clips[index];
+    std::optional<ReducedBake> reduced;
+    if (o.reduce_given) {
+      auto r = reduce_bake(clip, **graph, &job.graph_file, result, feet,
+                           parse_reduce_options(&o.reduce, o.reduce_contacts_given
+                                                               ? &o.reduce_contacts
+                                                               : nullptr)
+                               .value());
+      if (!r) return fail(Error{o.input + ": " + clip.name + ": " + r.error().message});
+      reduced = std::move(*r);
+    }
     report["clips"].push_back({{"source", clip.name},
                                {"baked", result.clip.name},
                                {"frames", result.clip.times.size()},
                                {"duration", clip.duration()},
                                {"seconds", result.seconds},
                                {"nodes", node_report(**graph, result)}});
-    std::printf("%s: \"%s\" -> \"%s\", %zu frames\n", o.output.c_str(), clip.name.c_str(),
-                result.clip.name.c_str(), result.clip.times.size());
+    std::string keys_note;
+    if (reduced) {
+      report["clips"].back()["keys"] = {{"before", reduced->keys_before},
+                                        {"after", reduced->keys_after}};
+      report["clips"].back()["reduction"] = reduction_json(*reduced, job.target_skeleton());
+      keys_note = ", keys " + std::to_string(reduced->keys_before) + " -> " +
+                  std::to_string(reduced->keys_after);
+    }
+    std::printf("%s: \"%s\" -> \"%s\", %zu frames%s\n", o.output.c_str(), clip.name.c_str(),
+                result.clip.name.c_str(), result.clip.times.size(), keys_note.c_str());
     if (measure) {
       auto m = measure_bake(clip, **graph, &job.graph_file, result, feet);
       if (!m) return fail(Error{o.input + ": " + clip.name + ": " + m.error().message});
@@ -285,6 +314,14 @@ void add_bake_command(CLI::App& app, Run& run) {
   cmd->add_option("--feet", o->feet,
                   "Feet the quality report measures, ANKLE[:TOE],... (default: the graph's "
                   "FootPlant node, else the legs guessed from the skeleton)");
+  cmd->add_option("--reduce", o->reduce,
+                  "Key reduction: keep only the keys needed for every joint to stay within TOL "
+                  "metres of the baked clip (docs/key-reduction.md)")
+      ->each([o](const std::string&) { o->reduce_given = true; });
+  cmd->add_option("--reduce-contacts", o->reduce_contacts,
+                  "With --reduce: the tolerance at the feet during their contacts, metres "
+                  "(default: TOL / 10)")
+      ->each([o](const std::string&) { o->reduce_contacts_given = true; });
   auto* suffix = cmd->add_option("--suffix", o->suffix,
                                  "Add baked clips beside the source, named source + suffix")
                      ->capture_default_str();
