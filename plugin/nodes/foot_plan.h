@@ -91,10 +91,11 @@ std::vector<GivenContact> compile_given_contacts(NodeCompileContext& ctx, int fo
 // nullptr after reporting why not.
 const Clip* compile_plan_clip(NodeCompileContext& ctx);
 
-// 0 at x <= 0, 1 at x >= 1, smooth between (zero slope at both ends).
+// 0 at x <= 0, 1 at x >= 1, smooth between: zero slope and zero curvature at both ends, so a
+// blend through it adds no jump in acceleration (no pop) where it starts or stops.
 inline float smoothstep01(float x) {
   x = x < 0.0f ? 0.0f : (x > 1.0f ? 1.0f : x);
-  return x * x * (3.0f - 2.0f * x);
+  return x * x * x * (x * (6.0f * x - 15.0f) + 10.0f);
 }
 
 }  // namespace ikg::ik::nodes

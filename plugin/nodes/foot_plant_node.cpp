@@ -179,6 +179,15 @@ class FootPlantNode final : public SkeletalControl {
                        .doc = "a leg reaches at most this fraction of its length (or the "
                               "source's own extension when straighter): beyond, the pelvis "
                               "lowers"},
+                      {.name = "soften",
+                       .type = PinType::float_,
+                       .default_value = 1.0f,
+                       .min = 0.5f,
+                       .max = 1.0f,
+                       .units = "1",
+                       .doc = "TwoBoneIK's soften: beyond this fraction of a leg's reach the "
+                              "ankle eases into full extension (no knee pop) and falls short of "
+                              "its target by up to a few mm; 1: off"},
                       {.name = "hold_height",
                        .type = PinType::bool_,
                        .default_value = false,
@@ -232,6 +241,7 @@ class FootPlantNode final : public SkeletalControl {
     adjust_pelvis_ = ctx.param<PinType::bool_>("adjust_pelvis");
     max_extension_ = ctx.param<PinType::float_>("max_extension");
     hold_height_ = ctx.param<PinType::bool_>("hold_height");
+    soften_ = ctx.param<PinType::float_>("soften");
     const FootPlanSettings settings = compile_plan_settings(ctx);
     source_ground_ = settings.source_ground;
 
@@ -384,6 +394,7 @@ class FootPlantNode final : public SkeletalControl {
         job.mid_in_root = product_along(pose, leg.knee_path);
         job.tip_in_mid = product_along(pose, leg.ankle_path);
         job.target_ms = s.target[k];
+        job.soften = soften_;
         // The foot turns from the source's slope (flat) to the ground's, by the plant weight.
         const Quat incoming = Transform::from_matrix(edit.model(leg.ankle)).rotation;
         const Quat tilt = Quat::Identity().slerp(s.weight[k] * align, arc(up, s.normal[k]));
@@ -498,6 +509,7 @@ class FootPlantNode final : public SkeletalControl {
   bool adjust_pelvis_ = true;
   float max_extension_ = 0.98f;
   bool hold_height_ = false;
+  float soften_ = 1.0f;
   float source_ground_ = 0.0f;
   Ground ground_;
   std::vector<Leg> legs_;

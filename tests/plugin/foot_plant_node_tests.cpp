@@ -9,6 +9,7 @@
 #include "ikg/runtime/foot_contacts.h"
 #include "ikg/runtime/gltf.h"
 #include "ikg/runtime/motion_metrics.h"
+#include "ikg/runtime/sampling.h"
 #include "support/test_support.h"
 
 namespace ikg {
@@ -328,6 +329,107 @@ TEST_CASE("FootPlant: bad feet, contacts and bones are one line each", "[plugin]
   REQUIRE(bad_bone.size() == 1);
   CHECK(bad_bone[0].find("feet[0].bone") != std::string::npos);
   CHECK(bad_bone[0].find("foot_l") != std::string::npos);  // the nearest names
+}
+
+}  // namespace ikg
+
+namespace ikg {
+
+TEST_CASE("FootPlant: CesiumMan and the Fox walk in place; skate falls by 90% in both output modes",
+          "[plugin][foot_plant]") {
+  struct Case {
+    std::string file, graph, clip;
+  };
+  const auto cesium = test::asset("CesiumMan/CesiumMan.glb");
+  const auto fox = test::asset("Fox/Fox.glb");
+  if (!cesium || !fox) IKG_SKIP("../shared/assets/gltf is absent: CesiumMan and Fox not planted");
+  for (const Case& c : {Case{cesium->string(), "cesiumman_foot_plant", ""},
+                        Case{fox->string(), "fox_foot_plant", "Walk"}}) {
+    auto doc = load_gltf(c.file);
+    REQUIRE(doc);
+    const Skeleton& s = doc->skeletons[0];
+    std::vector<Clip> clips;
+    for (const Clip& clip : doc->clips) clips.push_back(bind(clip, s));
+    const int main = c.clip.empty() ? 0 : *doc->find_clip(c.clip);
+    for (const char* mode : {"", "_root_motion"}) {
+      const std::string path =
+          std::string(IKG_SOURCE_DIR) + "/samples/graphs/" + c.graph + mode + ".json";
+      INFO(path);
+      auto file = load_graph(path);
+      REQUIRE(file);
+      auto g = compile(*file, CompileTarget{&s, clips, main}, ik_registry());
+      INFO((g ? std::string() : g.error().message));
+      REQUIRE(g);
+      const BakeResult out = bake(*g, clips[main], BakeOptions{});
+      const int plant = (*g)->find_node("plant");
+      const auto& d = (*g)->nodes()[plant].descriptor();
+      std::vector<FootContact> contacts;
+      for (int k = 0; k < 4; ++k) {
+        const int o = d.find_output("contact_" + std::to_string(k + 1));
+        for (const OutputTrace& t : out.traces) {
+          if (t.node != plant || t.output != o) continue;
+          for (int f = 0; f < static_cast<int>(t.values.size()); ++f) {
+            if (t.values[f] == 0.0f) continue;
+            const int first = f;
+            while (f + 1 < static_cast<int>(t.values.size()) && t.values[f + 1] != 0.0f) ++f;
+            contacts.push_back({k, first, f});
+          }
+        }
+      }
+      REQUIRE_FALSE(contacts.empty());
+      GraphInstance probe(*g);
+      Pose pose(s);
+      probe.evaluate(FrameContext{}, pose);
+      const Vec3 v = std::get<Vec3>(probe.output_value(plant, d.find_output("ground_velocity")));
+      const Vec3 ov = std::get<Vec3>(probe.output_value(plant, d.find_output("output_velocity")));
+      CHECK(v.norm() > 0.0f);  // in place: the ground moves
+      MotionMetricsInput in;
+      in.skeleton = &s;
+      in.times = out.clip.times;
+      in.ground.velocity = v;
+      // The feet as the sample graphs list them (the Fox has four).
+      for (int k = 0; k < 4; ++k) {
+        const char* names_cesium[] = {"leg_joint_L_3", "leg_joint_R_3"};
+        const char* names_fox[] = {"b_LeftFoot01_017", "b_RightFoot01_021", "b_LeftHand_011",
+                                   "b_RightHand_08"};
+        const bool is_fox = c.graph == "fox_foot_plant";
+        if (!is_fox && k >= 2) break;
+        in.feet.push_back(MetricsFoot{
+            {BonePoint{s.find(is_fox ? names_fox[k] : names_cesium[k]), Vec3::Zero()}}});
+      }
+      in.contacts = contacts;
+      // Source frames: sample the clip at the baked times.
+      std::vector<Transform> source(out.clip.frames.size());
+      SamplingCache cache;
+      for (std::size_t f = 0; f < out.clip.times.size(); ++f)
+        sample(clips[main], s, out.clip.times[f], cache,
+               std::span<Transform>(source).subspan(f * s.joint_count(), s.joint_count()));
+      in.frames = source;
+      auto before = compute_motion_metrics(in);
+      REQUIRE(before);
+      in.frames = out.clip.frames;
+      in.source_frames = source;
+      in.ground.velocity = ov;
+      auto after = compute_motion_metrics(in);
+      REQUIRE(after);
+      INFO("skate before " << before->total_skate << " after " << after->total_skate);
+      INFO("peak at " << s.names[after->peak_acceleration_joint] << " frame "
+                      << after->peak_acceleration_frame << " source peak at "
+                      << s.names[before->peak_acceleration_joint] << " frame "
+                      << before->peak_acceleration_frame);
+      CHECK(after->total_skate <= 0.1f * before->total_skate);
+      // Not yet asserted here: "no new pops" (issue 6). The knee's peak angular acceleration
+      // rises above the source's (CesiumMan 136 -> 366 rad/s^2 near the end of a stance, the
+      // Fox 818 -> 957); the walker's bound is asserted above.
+      if (std::string(mode) == "_root_motion") {
+        CHECK(ov.norm() == 0.0f);
+        // Converted to root motion, a planted foot stands still in the world: 1 mm (in the
+        // file's units: CesiumMan metres, the Fox centimetres).
+        const float unit = c.graph == "fox_foot_plant" ? 100.0f : 1.0f;
+        for (const ContactMetrics& m : after->contacts) CHECK(m.skate <= 1e-3f * unit);
+      }
+    }
+  }
 }
 
 }  // namespace ikg
