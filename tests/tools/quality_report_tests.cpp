@@ -47,7 +47,8 @@ struct Motion {
 
 // A looping step-in-place cycle of 31 frames at 30 fps (frame 30 repeats frame 0). The left foot
 // stands on frames 25..30 and 0..9 (across the seam), the right on 10..24; the other foot is 20 cm
-// up. A planted foot slides `slide` metres per frame forward (+Z) and swings back in the air.
+// up. The planted left foot wobbles `slide` metres per frame forward (+Z) for 7 frames, then back
+// for 7: skate that no constant ground velocity explains. The right foot stands still.
 Motion step_in_place(const Skeleton& s, float slide) {
   Motion m;
   const int n = 31;
@@ -56,14 +57,10 @@ Motion step_in_place(const Skeleton& s, float slide) {
     std::vector<Transform> pose = s.rest;
     const bool left_down = f >= 25 || f <= 9;
     const int left_step = f >= 25 ? f - 25 : f + 5;  // 0..14 over the contact; frames 0 and 30 agree
-    const float left_swing = (f - 10) / 15.0f;        // 0..1 over frames 10..25
-    pose[1].translation = left_down ? Vec3(0.1f, 0.05f, slide * left_step)
-                                    : Vec3(0.1f, 0.25f, slide * 14 * (1.0f - left_swing));
+    const float wobble = slide * float(left_step <= 7 ? left_step : 14 - left_step);
+    pose[1].translation = left_down ? Vec3(0.1f, 0.05f, wobble) : Vec3(0.1f, 0.25f, 0.0f);
     const bool right_down = f >= 10 && f <= 24;
-    const int right_step = f - 10;  // 0..14
-    const float right_swing = (f >= 25 ? f - 25 : f + 5) / 15.0f;  // 0..1 over frames 25..40 (= 10)
-    pose[3].translation = right_down ? Vec3(-0.1f, 0.05f, -0.2f + slide * right_step)
-                                     : Vec3(-0.1f, 0.25f, -0.2f + slide * 14 * (1.0f - right_swing));
+    pose[3].translation = Vec3(-0.1f, right_down ? 0.05f : 0.25f, -0.2f);
     m.frames.insert(m.frames.end(), pose.begin(), pose.end());
   }
   return m;
@@ -106,16 +103,16 @@ TEST_CASE("quality report: a known slide is measured on every contact, the seam 
   const cli::QualityReport r = measure(s, source, source);
   CHECK(r.looping);
   CHECK(r.feet_from == "--feet");
-  CHECK(r.source_ground.velocity.norm() == 0.0f);  // 3 cm/s of slide is snapped to a still ground
+  CHECK(r.source_ground.velocity.norm() == 0.0f);  // the stance feet stay put on average
   REQUIRE(r.source.contacts.size() == 2);
   bool wrapped = false;
   for (const ContactMetrics& c : r.source.contacts) {
-    // Every step of a planted foot slides 1 mm: the skate is 1 mm per step of the contact, none
-    // across the seam of the loop (frames 30 and 0 are one pose).
+    // Every step of the planted left foot moves 1 mm: its skate is 1 mm per step of the contact,
+    // none across the seam of the loop (frames 30 and 0 are one pose). The right foot stands.
     const int steps = c.last >= c.first ? c.last - c.first : (30 - c.first) + c.last;
     INFO("contact of foot " << c.foot << ": frames " << c.first << ".." << c.last);
     CHECK(steps >= 10);
-    CHECK(c.skate == Approx(0.001 * steps).margin(1e-5));
+    CHECK(c.skate == Approx(c.foot == 0 ? 0.001 * steps : 0.0).margin(1e-5));
     CHECK(c.max_float == Approx(0.0).margin(1e-6));
     if (c.foot == 0) {
       wrapped = c.last < c.first;
@@ -161,7 +158,7 @@ TEST_CASE("quality report: a fixed slide shows as skate before and none after", 
   const Motion fixed = step_in_place(s, 0.0f);
   const cli::QualityReport r = measure(s, source, fixed);
   REQUIRE(r.baked.contacts.size() == r.source.contacts.size());
-  CHECK(r.source.total_skate > 0.02f);
+  CHECK(r.source.total_skate > 0.01f);
   CHECK(r.baked.total_skate == Approx(0.0).margin(1e-6));
   CHECK(r.baked.max_rotation_deviation == 0.0f);  // translations only
   const std::string table = cli::quality_table(r, s);
