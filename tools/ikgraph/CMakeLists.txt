@@ -14,6 +14,7 @@ add_executable(ikgraph
   commands/bake.cpp
   commands/test.cpp
   graph_job.cpp
+  progress.cpp
   reduce.cpp
 )
 target_include_directories(ikgraph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

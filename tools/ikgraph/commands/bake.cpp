@@ -1,18 +1,23 @@
-// `ikgraph bake GRAPH --input IN --output OUT [--exr OUT.exr]`: evaluates a graph over clips and
-// writes the result (glTF, and on request an animation texture per clip).
+// `ikgraph bake GRAPH --input IN... --output OUT|--output-dir DIR [--exr OUT.exr]`: evaluates a
+// graph over clips, on every core, and writes the result (glTF, and on request an animation
+// texture per clip).
 #include <cctype>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "cli.h"
 #include "graph_job.h"
+#include "ikg/graph/bake_clips.h"
 #include "ikg/graph/baker.h"
 #include "html_report.h"
 #include "ikg/runtime/exr.h"
+#include "progress.h"
 #include "quality_report.h"
 #include "reduce.h"
 
@@ -21,8 +26,11 @@ namespace {
 
 struct BakeCommandOptions {
   std::string graph;
-  std::string input;
-  std::string output;
+  std::vector<std::string> inputs;  // --input, repeatable
+  std::string input;                // the input being baked: each of `inputs` in turn
+  std::string output;               // its output: --output, or DIR/<input's file name>
+  std::string output_dir;
+  int jobs = 0;  // threads; 0: every core
   std::string exr;
   std::string skin;
   std::string clip;
@@ -116,48 +124,24 @@ Status write_text_atomically(const std::filesystem::path& path, const std::strin
   return Ok{};
 }
 
-// --report and --html name files of their own: not a folder, not another file of this bake.
-int check_report_paths(const BakeCommandOptions& o) {
-  std::error_code ec;
-  for (const auto& [option, path] : {std::pair{"--report", &o.report}, std::pair{"--html", &o.html}}) {
-    if (path->empty()) continue;
-    const std::filesystem::path p(*path);
-    if (p.filename().empty() || std::filesystem::is_directory(p))
-      return fail(Error{std::string(option) + ": " + *path + " is not a file name"});
-    const bool clash = p == std::filesystem::path(o.exr) ||
-                       (option == std::string("--html") && p == o.report) ||
-                       std::filesystem::equivalent(o.input, p, ec) || p == std::filesystem::path(o.output);
-    if (clash)
-      return fail(Error{std::string(option) + ": " + *path + " would overwrite another file of this bake"});
-  }
-  return exit_ok;
-}
+// One input of a bake: its options (`input` and `output` set), the loaded job, the clips to bake.
+struct InputBake {
+  BakeCommandOptions o;
+  std::unique_ptr<GraphJob> job;
+  std::vector<int> clip_indices;
+};
 
-int run_bake(const BakeCommandOptions& o) {
-  if (o.reduce_given || o.reduce_contacts_given)
-    if (auto tolerances =
-            parse_reduce_options(o.reduce_given ? &o.reduce : nullptr,
-                                 o.reduce_contacts_given ? &o.reduce_contacts : nullptr);
-        !tolerances)
-      return fail(tolerances.error());
-  if (o.fps < 0.0f || o.fps > 1000.0f)
-    return fail(Error{"--fps: " + std::to_string(o.fps) + " is outside (0, 1000]"});
-  if (!o.replace && o.suffix.empty())
-    return fail(Error{"--suffix: empty; use --replace to overwrite the source clips"});
-  std::error_code ec;
-  if (std::filesystem::equivalent(o.input, o.output, ec))
-    return fail(Error{o.output + ": the output would overwrite the input"});
-  if (!o.exr.empty() && std::filesystem::path(o.exr).filename().empty())
-    return fail(Error{"--exr: " + o.exr + " is not a file name"});
-  if (const int code = check_report_paths(o); code != exit_ok) return code;
-
+// Loads one input and picks its clips; nothing is baked yet.
+int prepare_input(InputBake& in) {
+  const BakeCommandOptions& o = in.o;
   auto prepared = prepare_graph(o.graph, o.input, o.skin);
   if (!prepared) return fail(prepared.error());
-  const GraphJob& job = **prepared;
+  in.job = std::move(*prepared);
+  const GraphJob& job = *in.job;
   print_warnings(job.document.warnings);
   if (job.clips.empty()) return fail(Error{o.input + ": no clips to bake"});
 
-  std::vector<int> clip_indices;
+  std::vector<int>& clip_indices = in.clip_indices;
   if (o.all_clips) {
     for (int i = 0; i < static_cast<int>(job.clips.size()); ++i) clip_indices.push_back(i);
   } else {
@@ -169,10 +153,18 @@ int run_bake(const BakeCommandOptions& o) {
     }
     clip_indices.push_back(index);
   }
+  return exit_ok;
+}
 
-  BakeOptions options;
-  options.fps = o.fps;
-  options.timing = !o.report.empty();
+// Names and reports one input's baked clips (`baked_tasks`, in clip_indices order), then writes its
+// files. What is written goes into `written_paths`, so that a failure here or in a later input
+// removes everything this bake wrote.
+int write_input(const InputBake& in, std::span<BakedTask> baked_tasks,
+                std::vector<std::filesystem::path>& written_paths) {
+  const BakeCommandOptions& o = in.o;
+  const GraphJob& job = *in.job;
+  const std::vector<int>& clip_indices = in.clip_indices;
+  std::error_code ec;
   std::vector<BakedClip> baked;
   std::vector<float> baked_fps;
   std::vector<std::string> source_names;
@@ -192,18 +184,18 @@ int run_bake(const BakeCommandOptions& o) {
     feet = std::move(*parsed);
   }
   std::vector<MeasuredBake> measured;
-  for (int index : clip_indices) {
+  for (std::size_t k = 0; k < clip_indices.size(); ++k) {
+    const int index = clip_indices[k];
     const Clip& clip = job.clips[index];
-    auto graph = index == 0 ? Result<CompiledGraphPtr>(job.graph) : job.compile_for(index);
-    if (!graph) return fail(graph.error());
-    BakeResult result = bake(*graph, clip, options);
+    const CompiledGraphPtr& graph = baked_tasks[k].graph;
+    BakeResult& result = baked_tasks[k].result;
     result.clip.name = o.replace ? clip.name : clip.name + o.suffix;
     result.clip.replaces = o.replace ? index : -1;
     result.clip.skeleton = job.skeleton;
     result.clip.source_clip = &job.document.clips[index];
     std::optional<ReducedBake> reduced;
     if (o.reduce_given) {
-      auto r = reduce_bake(clip, **graph, &job.graph_file, result, feet,
+      auto r = reduce_bake(clip, *graph, &job.graph_file, result, feet,
                            parse_reduce_options(&o.reduce, o.reduce_contacts_given
                                                                ? &o.reduce_contacts
                                                                : nullptr)
@@ -216,7 +208,7 @@ int run_bake(const BakeCommandOptions& o) {
                                {"frames", result.clip.times.size()},
                                {"duration", clip.duration()},
                                {"seconds", result.seconds},
-                               {"nodes", node_report(**graph, result)}});
+                               {"nodes", node_report(*graph, result)}});
     std::string keys_note;
     if (reduced) {
       report["clips"].back()["keys"] = {{"before", reduced->keys_before},
@@ -228,7 +220,7 @@ int run_bake(const BakeCommandOptions& o) {
     std::printf("%s: \"%s\" -> \"%s\", %zu frames%s\n", o.output.c_str(), clip.name.c_str(),
                 result.clip.name.c_str(), result.clip.times.size(), keys_note.c_str());
     if (measure) {
-      auto m = measure_bake(clip, **graph, &job.graph_file, result, feet);
+      auto m = measure_bake(clip, *graph, &job.graph_file, result, feet);
       if (!m) return fail(Error{o.input + ": " + clip.name + ": " + m.error().message});
       report["clips"].back()["quality"] = quality_json(m->report, job.target_skeleton());
       std::printf("%s", quality_table(m->report, job.target_skeleton()).c_str());
@@ -251,7 +243,6 @@ int run_bake(const BakeCommandOptions& o) {
   }
 
   // All or nothing: on a failure, remove what this bake has written so far.
-  std::vector<std::filesystem::path> written_paths;
   const auto undo = [&](const Error& error) {
     for (const auto& p : written_paths) std::filesystem::remove(p, ec);
     return fail(error);
@@ -289,14 +280,144 @@ int run_bake(const BakeCommandOptions& o) {
   return exit_ok;
 }
 
+// Each input's output: --output for one input, else the input's file name in --output-dir. Every
+// clash is found here, before anything is loaded or baked.
+Result<std::vector<std::string>> plan_outputs(const BakeCommandOptions& o) {
+  if (o.output.empty() == o.output_dir.empty())
+    return Error{o.output.empty() ? "bake: give --output OUT or --output-dir DIR"
+                                  : "--output: give --output or --output-dir, not both"};
+  if (!o.output.empty() && o.inputs.size() > 1)
+    return Error{"--output: " + std::to_string(o.inputs.size()) +
+                 " inputs need --output-dir DIR (each baked copy keeps its input's file name)"};
+  if (!o.output_dir.empty() && !std::filesystem::is_directory(o.output_dir))
+    return Error{"--output-dir: " + o.output_dir + " is not an existing folder"};
+  if (o.inputs.size() > 1 && !o.exr.empty())
+    return Error{"--exr: bake one input at a time to write animation textures"};
+  if (o.inputs.size() > 1 && !o.report.empty())
+    return Error{"--report: bake one input at a time to write a report"};
+  if (o.inputs.size() > 1 && !o.html.empty())
+    return Error{"--html: bake one input at a time to write a report page"};
+  std::vector<std::string> outputs;
+  std::map<std::filesystem::path, std::string> seen;  // output -> the input it comes from
+  std::error_code ec;
+  for (const std::string& input : o.inputs) {
+    const std::string output =
+        o.output_dir.empty()
+            ? o.output
+            : (std::filesystem::path(o.output_dir) / std::filesystem::path(input).filename())
+                  .string();
+    if (std::filesystem::equivalent(input, output, ec))
+      return Error{output + ": the output would overwrite the input"};
+    const auto key = std::filesystem::weakly_canonical(output, ec);
+    if (const auto it = seen.find(key); it != seen.end())
+      return Error{output + ": inputs " + it->second + " and " + input +
+                   " would both be baked to this file"};
+    seen.emplace(key, input);
+    outputs.push_back(output);
+  }
+  return outputs;
+}
+
+// --report and --html name files of their own: not a folder, not another file of this bake.
+int check_report_paths(const BakeCommandOptions& o, const std::vector<std::string>& outputs) {
+  std::error_code ec;
+  for (const auto& [option, path] : {std::pair{"--report", &o.report}, std::pair{"--html", &o.html}}) {
+    if (path->empty()) continue;
+    const std::filesystem::path p(*path);
+    if (p.filename().empty() || std::filesystem::is_directory(p))
+      return fail(Error{std::string(option) + ": " + *path + " is not a file name"});
+    bool clash = p == std::filesystem::path(o.exr) || (option == std::string("--html") && p == o.report);
+    for (const std::string& input : o.inputs) clash = clash || std::filesystem::equivalent(input, p, ec);
+    for (const std::string& output : outputs) clash = clash || p == std::filesystem::path(output);
+    if (clash)
+      return fail(Error{std::string(option) + ": " + *path + " would overwrite another file of this bake"});
+  }
+  return exit_ok;
+}
+
+int run_bake(const BakeCommandOptions& o) {
+  if (o.fps < 0.0f || o.fps > 1000.0f)
+    return fail(Error{"--fps: " + std::to_string(o.fps) + " is outside (0, 1000]"});
+  if (!o.replace && o.suffix.empty())
+    return fail(Error{"--suffix: empty; use --replace to overwrite the source clips"});
+  if (!o.exr.empty() && std::filesystem::path(o.exr).filename().empty())
+    return fail(Error{"--exr: " + o.exr + " is not a file name"});
+  if (o.jobs < 0 || o.jobs > 1024)
+    return fail(Error{"--jobs: " + std::to_string(o.jobs) + " is outside [1, 1024]"});
+  if (o.reduce_given || o.reduce_contacts_given)
+    if (auto tolerances =
+            parse_reduce_options(o.reduce_given ? &o.reduce : nullptr,
+                                 o.reduce_contacts_given ? &o.reduce_contacts : nullptr);
+        !tolerances)
+      return fail(tolerances.error());
+  auto outputs = plan_outputs(o);
+  if (!outputs) return fail(outputs.error());
+  if (const int code = check_report_paths(o, *outputs); code != exit_ok) return code;
+
+  std::vector<InputBake> inputs;
+  inputs.reserve(o.inputs.size());
+  for (std::size_t i = 0; i < o.inputs.size(); ++i) {
+    InputBake& in = inputs.emplace_back(InputBake{o, nullptr, {}});
+    in.o.input = o.inputs[i];
+    in.o.output = (*outputs)[i];
+    if (const int code = prepare_input(in); code != exit_ok) return code;
+  }
+
+  // Every clip of every input is one task; compiling for a clip other than the first is part of
+  // its task, so that it runs on the pool too.
+  BakeOptions options;
+  options.fps = o.fps;
+  options.timing = !o.report.empty();
+  std::vector<BakeTask> tasks;
+  std::size_t frames = 0;
+  for (const InputBake& in : inputs) {
+    for (const int index : in.clip_indices) {
+      const GraphJob* job = in.job.get();
+      BakeTask& task = tasks.emplace_back();
+      task.clip = &job->clips[index];
+      if (index == 0) task.graph = job->graph;
+      else task.compile = [job, index] { return job->compile_for(index); };
+      frames += frame_times(*task.clip, o.fps > 0.0f ? o.fps : key_rate(*task.clip)).size();
+    }
+  }
+  ProgressBar bar(tasks.size(), frames);
+  const BakeProgress progress{[&bar](std::size_t clips_done, std::size_t frames_done) {
+    bar.update(clips_done, frames_done);
+  }};
+  auto baked = bake_clips(tasks, options, o.jobs > 0 ? o.jobs : default_thread_count(),
+                          bar.enabled() ? &progress : nullptr);
+  bar.clear();
+  if (!baked) return fail(baked.error());
+
+  std::vector<std::filesystem::path> written_paths;
+  std::size_t first = 0;
+  for (const InputBake& in : inputs) {
+    const std::span<BakedTask> mine(baked->data() + first, in.clip_indices.size());
+    first += in.clip_indices.size();
+    if (const int code = write_input(in, mine, written_paths); code != exit_ok) {
+      std::error_code ec;
+      for (const auto& p : written_paths) std::filesystem::remove(p, ec);
+      return code;
+    }
+  }
+  return exit_ok;
+}
+
 }  // namespace
 
 void add_bake_command(CLI::App& app, Run& run) {
   auto o = std::make_shared<BakeCommandOptions>();
   CLI::App* cmd = app.add_subcommand("bake", "Evaluate a graph at every frame of clips; write glTF");
   cmd->add_option("graph", o->graph, "Graph file (.json)")->required();
-  cmd->add_option("--input", o->input, "Source glTF (.gltf or .glb); never modified")->required();
-  cmd->add_option("--output,-o", o->output, "Output .glb or .gltf")->required();
+  cmd->add_option("--input", o->inputs,
+                  "Source glTF (.gltf or .glb); never modified; repeatable (with --output-dir)")
+      ->required();
+  cmd->add_option("--output,-o", o->output, "Output .glb or .gltf (one input)");
+  cmd->add_option("--output-dir", o->output_dir,
+                  "Existing folder for the baked copies, each named like its input");
+  cmd->add_option("--jobs,-j", o->jobs,
+                  "Threads baking clips at once (default: every core); the output is the same "
+                  "for any count");
   cmd->add_option("--exr", o->exr,
                   "Also write the baked clip as an OpenEXR animation texture (skinning matrices, "
                   "docs/exr-animation-texture.md); with --all-clips, one file per clip: "

@@ -1,0 +1,214 @@
+// `ikgraph bake` on many clips and inputs: the same bytes for any --jobs, several inputs into
+// --output-dir, errors before anything is written, and a progress bar only on a terminal.
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+
+#include "support/test_support.h"
+
+namespace fs = std::filesystem;
+using ikg::test::read_file;
+using ikg::test::run_ikgraph;
+
+namespace {
+
+std::string sh_quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+
+int line_count(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+int file_count(const fs::path& dir) {
+  int n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) n += e.is_regular_file();
+  return n;
+}
+
+const std::string identity = std::string(IKG_SOURCE_DIR) + "/samples/graphs/identity.json";
+
+// The walker with 8 clips, no two alike: each bake with --all-clips doubles the clips (a baked
+// twin beside each source clip, here through a graph that changes it), so three give Walk,
+// Walk_a, Walk_b, Walk_a_b, ...
+fs::path walker_with_8_clips(const ikg::test::TempDir& dir) {
+  struct Step {
+    const char* suffix;
+    const char* graph;
+    const char* extra;
+  };
+  // The third at another rate, so that its twins differ from the second's.
+  const Step steps[] = {{"_a", "samples/graphs/walker_root_offset.json", ""},
+                        {"_b", "tests/graph_specs/graphs/walker_feet_follow_twobone.json", ""},
+                        {"_c", "tests/graph_specs/graphs/walker_feet_follow_twobone.json", " --fps 24"}};
+  fs::path current = ikg::test::sample_character();
+  for (const Step& step : steps) {
+    const fs::path next = dir / (std::string("walker") + step.suffix + ".glb");
+    const auto r = run_ikgraph("bake " + sh_quoted(fs::path(IKG_SOURCE_DIR) / step.graph) +
+                               " --input " + sh_quoted(current) + " --output " + sh_quoted(next) +
+                               " --all-clips --suffix " + step.suffix + step.extra);
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    current = next;
+  }
+  return current;
+}
+
+}  // namespace
+
+TEST_CASE("bake --all-clips writes the same bytes for any --jobs, and prints the same lines",
+          "[tools][cli][bake][parallel]") {
+  ikg::test::TempDir dir;
+  const fs::path input = walker_with_8_clips(dir);
+  const auto info = nlohmann::json::parse(run_ikgraph("info " + sh_quoted(input) + " --json").out);
+  REQUIRE(info["clips"].size() == 8);
+
+  // Two IK legs on targets that follow each clip's ankles: every clip goes through the solvers.
+  const std::string graph = std::string(IKG_SOURCE_DIR) +
+                            "/tests/graph_specs/graphs/walker_feet_follow_twobone.json";
+  std::string first_bytes, first_out;
+  for (const int jobs : {1, 2, 3, 8}) {
+    CAPTURE(jobs);
+    const fs::path out = dir / ("jobs" + std::to_string(jobs) + ".glb");
+    const auto r = run_ikgraph("bake " + sh_quoted(graph) + " --input " + sh_quoted(input) +
+                               " --output " + sh_quoted(out) + " --all-clips --jobs " +
+                               std::to_string(jobs));
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(r.err.empty());  // not a terminal: no progress bar, nothing else
+    CHECK(line_count(r.out) == 8);
+    // One line per clip, in the file's clip order.
+    CHECK(r.out.find("\"Walk\" -> \"Walk_ik\"") < r.out.find("\"Walk_a\" -> \"Walk_a_ik\""));
+    std::string out_lines = r.out;
+    for (std::size_t at; (at = out_lines.find(out.string())) != std::string::npos;)
+      out_lines.erase(at, out.string().size());
+    if (jobs == 1) {
+      first_bytes = read_file(out);
+      first_out = out_lines;
+    } else {
+      CHECK(read_file(out) == first_bytes);
+      CHECK(out_lines == first_out);
+    }
+  }
+  const auto baked = nlohmann::json::parse(run_ikgraph("info " + sh_quoted(dir / "jobs2.glb") + " --json").out);
+  CHECK(baked["clips"].size() == 16);
+}
+
+TEST_CASE("bake with several inputs writes each into --output-dir, as one-input bakes would",
+          "[tools][cli][bake][parallel]") {
+  ikg::test::TempDir dir;
+  const fs::path walker = ikg::test::sample_character();
+  fs::create_directories(dir / "in");
+  fs::create_directories(dir / "out");
+  fs::copy_file(walker, dir / "in" / "left.glb");
+  fs::copy_file(walker, dir / "in" / "right.glb");
+  const std::string graph = std::string(IKG_SOURCE_DIR) + "/samples/graphs/walker_legs_fixed.json";
+
+  const auto r = run_ikgraph("bake " + sh_quoted(graph) + " --input " + sh_quoted(dir / "in" / "left.glb") +
+                             " --input " + sh_quoted(dir / "in" / "right.glb") + " --output-dir " +
+                             sh_quoted(dir / "out") + " --jobs 2");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.err.empty());
+  REQUIRE(fs::exists(dir / "out" / "left.glb"));
+  REQUIRE(fs::exists(dir / "out" / "right.glb"));
+  CHECK(file_count(dir / "out") == 2);
+  CHECK(line_count(r.out) == 2);
+  CHECK(r.out.find("left.glb") < r.out.find("right.glb"));  // input order
+
+  const auto single = run_ikgraph("bake " + sh_quoted(graph) + " --input " + sh_quoted(walker) +
+                                  " --output " + sh_quoted(dir / "single.glb"));
+  REQUIRE(single.exit_code == 0);
+  CHECK(read_file(dir / "out" / "left.glb") == read_file(dir / "single.glb"));
+  CHECK(read_file(dir / "out" / "right.glb") == read_file(dir / "single.glb"));
+  CHECK(read_file(dir / "in" / "left.glb") == read_file(walker));  // inputs untouched
+}
+
+TEST_CASE("bake with several inputs fails with one line, exit 2, before writing anything",
+          "[tools][cli][bake][parallel]") {
+  ikg::test::TempDir dir;
+  const fs::path walker = ikg::test::sample_character();
+  for (const char* sub : {"a", "b", "out"}) fs::create_directories(dir / sub);
+  fs::copy_file(walker, dir / "a" / "walk.glb");
+  fs::copy_file(walker, dir / "b" / "walk.glb");
+  fs::copy_file(walker, dir / "a" / "other.glb");
+  const auto bake = [&](const std::string& args) {
+    return run_ikgraph("bake " + sh_quoted(identity) + " " + args);
+  };
+  const auto in = [&](const fs::path& p) { return " --input " + sh_quoted(p); };
+  const int files_before = file_count(dir.path());
+
+  SECTION("two inputs with the same file name") {
+    const auto r = bake(in(dir / "a" / "walk.glb") + in(dir / "b" / "walk.glb") + " --output-dir " +
+                        sh_quoted(dir / "out"));
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("would both be baked") != std::string::npos);
+  }
+  SECTION("an output that is an input") {
+    const auto r = bake(in(dir / "b" / "walk.glb") + in(dir / "a" / "other.glb") + " --output-dir " +
+                        sh_quoted(dir / "a"));
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("would overwrite the input") != std::string::npos);
+  }
+  SECTION("a missing input, after one that bakes") {
+    const auto r = bake(in(dir / "a" / "walk.glb") + in(dir / "a" / "missing.glb") +
+                        " --output-dir " + sh_quoted(dir / "out") + " --all-clips");
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("missing.glb") != std::string::npos);
+    CHECK(r.out.empty());
+  }
+  SECTION("several inputs and --output") {
+    const auto r = bake(in(dir / "a" / "walk.glb") + in(dir / "a" / "other.glb") + " --output " +
+                        sh_quoted(dir / "out" / "x.glb"));
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("--output-dir") != std::string::npos);
+  }
+  SECTION("an --output-dir that does not exist") {
+    const auto r = bake(in(dir / "a" / "walk.glb") + " --output-dir " + sh_quoted(dir / "nowhere"));
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("nowhere") != std::string::npos);
+    CHECK_FALSE(fs::exists(dir / "nowhere"));
+  }
+  SECTION("neither --output nor --output-dir") {
+    const auto r = bake(in(dir / "a" / "walk.glb"));
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+  }
+  SECTION("a negative --jobs") {
+    const auto r = bake(in(dir / "a" / "walk.glb") + " --output " + sh_quoted(dir / "out" / "x.glb") +
+                        " --jobs -1");
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("--jobs") != std::string::npos);
+  }
+  CHECK(file_count(dir.path()) == files_before);
+}
+
+TEST_CASE("bake draws a progress bar on a terminal and erases it", "[tools][cli][bake][parallel]") {
+  if (std::system("command -v script >/dev/null 2>&1") != 0)
+    IKG_SKIP("no `script` (util-linux) to run ikgraph on a pseudo-terminal");
+  ikg::test::TempDir dir;
+  const fs::path log = dir / "tty.txt";
+  // script(1) gives the child a pseudo-terminal for stdin, stdout and stderr and logs all of it.
+  const std::string command = "'" + std::string(IKGRAPH_EXE) + "' bake " + sh_quoted(identity) +
+                              " --input " + sh_quoted(ikg::test::sample_character()) + " --output " +
+                              sh_quoted(dir / "o.glb");
+  const std::string script = "script -qec \"" + command + "\" /dev/null >" + sh_quoted(log) +
+                             " 2>&1 </dev/null";
+  REQUIRE(std::system(script.c_str()) == 0);
+  const std::string tty = read_file(log);
+  INFO(tty);
+  const std::size_t bar = tty.find("baking [");
+  REQUIRE(bar != std::string::npos);
+  CHECK(tty.find("1/1 clips") != std::string::npos);
+  // Erased (carriage return, erase to end of line) before the clip's line is printed.
+  const std::size_t erased = tty.rfind("\r\033[K");
+  REQUIRE(erased != std::string::npos);
+  CHECK(erased > bar);
+  CHECK(tty.find("\"Walk\" -> \"Walk_ik\"") > erased);
+}
