@@ -101,7 +101,7 @@ TEST_CASE("bake --reduce keeps every joint within TOL and the feet within the co
   CHECK(contact_error <= 0.0002f);
 }
 
-TEST_CASE("bake --reduce is deterministic; TOL 0 is lossless", "[tools][cli][bake][reduce]") {
+TEST_CASE("bake --reduce is deterministic and TOL 0 is lossless", "[tools][cli][bake][reduce]") {
   ikg::test::TempDir dir;
   REQUIRE(bake(dir / "a.glb", "--reduce 0.001 --reduce-contacts 0.00005").exit_code == 0);
   REQUIRE(bake(dir / "b.glb", "--reduce 0.001 --reduce-contacts 0.00005").exit_code == 0);
