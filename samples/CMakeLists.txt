@@ -24,3 +24,11 @@ add_custom_command(OUTPUT ${IKG_SAMPLE_TERRAIN}
   DEPENDS ikg_make_terrain
   COMMENT "Generating the terrain sample's heightfield terrain.exr")
 add_custom_target(ikg_sample_terrain ALL DEPENDS ${IKG_SAMPLE_TERRAIN})
+
+# The sample graphs, copied beside the generated files so that the terrain graphs find terrain.exr
+# relative to themselves ("../terrain.exr").
+file(GLOB ikg_sample_graphs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/graphs/*.json)
+foreach(graph ${ikg_sample_graphs})
+  get_filename_component(name ${graph} NAME)
+  configure_file(${graph} ${PROJECT_BINARY_DIR}/samples/graphs/${name} COPYONLY)
+endforeach()

@@ -6,8 +6,10 @@
 
 #include "ik_node_test_util.h"
 #include "ikg/graph/baker.h"
+#include "ikg/runtime/exr.h"
 #include "ikg/runtime/foot_contacts.h"
 #include "ikg/runtime/gltf.h"
+#include "ikg/runtime/ground.h"
 #include "ikg/runtime/motion_metrics.h"
 #include "ikg/runtime/sampling.h"
 #include "support/test_support.h"
@@ -429,6 +431,59 @@ TEST_CASE("FootPlant: CesiumMan and the Fox walk in place; skate falls by 90% in
         for (const ContactMetrics& m : after->contacts) CHECK(m.skate <= 1e-3f * unit);
       }
     }
+  }
+}
+
+}  // namespace ikg
+
+namespace ikg {
+
+TEST_CASE(
+    "FootPlant: on the terrain sample's slope and steps, planted feet stand on the heightfield",
+    "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  const std::filesystem::path samples = IKG_SAMPLE_DIR;
+  auto field = read_heightfield(samples / "terrain.exr");
+  REQUIRE(field);
+  const CompiledGraphPtr source_graph =
+      test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry());
+  const BakeResult src = bake_graph(source_graph);
+  const int joints = s.joint_count();
+  for (const auto& [graph, origin_z] :
+       {std::pair<const char*, float>{"walker_terrain_slope", -1.0f},
+        std::pair<const char*, float>{"walker_terrain_steps", -3.6f}}) {
+    INFO(graph);
+    Heightfield placed = *field;
+    placed.origin.y() = origin_z;
+    auto ground = Ground::heightfield(placed);
+    REQUIRE(ground);
+    auto file = load_graph(samples / "graphs" / (std::string(graph) + ".json"));
+    REQUIRE(file);
+    auto g = compile(*file, CompileTarget{&s, w.clips}, ik_registry());
+    INFO((g ? std::string() : g.error().message));
+    REQUIRE(g);
+    const BakeResult out = bake_graph(*g);
+    const std::vector<FootContact> contacts = planted_runs(out, *g);
+    REQUIRE(contacts.size() >= 2);
+    std::vector<Mat4> a(static_cast<std::size_t>(joints)), b(static_cast<std::size_t>(joints));
+    int checked = 0;
+    for (const FootContact& c : contacts) {
+      const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
+      for (int f = c.first; f <= c.last; ++f) {
+        local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
+                       a);
+        local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints),
+                       b);
+        const Vec3 p = test::position(a[ankle]);
+        const Vec3 q = test::position(b[ankle]);
+        INFO("frame " << f << " foot " << c.foot << " ground " << ground->height_at(p.x(), p.z()));
+        // Its height above the heightfield is the source's above flat ground.
+        CHECK(std::abs(ground->height_above(p) - q.y()) <= 1e-3f);
+        ++checked;
+      }
+    }
+    CHECK(checked > 10);
   }
 }
 
