@@ -92,7 +92,7 @@ TEST_CASE("a graph file's relative paths resolve against its folder", "[graph]")
   CHECK(seen.resolved == absolute);
 }
 
-TEST_CASE("an in-memory graph resolves against the current folder; defaults are not given",
+TEST_CASE("an in-memory graph resolves against the current folder, and defaults are not given",
           "[graph]") {
   const Skeleton skeleton = legs_skeleton();
   const std::vector<Clip> clips{make_clip(skeleton, "Walk", 1.0f, 0.5f)};
