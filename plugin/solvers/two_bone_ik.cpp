@@ -53,7 +53,23 @@ void transpose3(const V4& r0, const V4& r1, const V4& r2, V4& c0, V4& c1, V4& c2
   c1 = eigen(b);
   c2 = eigen(c);
 }
+// (|a|^2, |b|^2, |c|^2, |d|^2): four products, one transpose and three adds for four horizontal sums.
+V4 squared_norms(const V4& a, const V4& b, const V4& c, const V4& d) {
+  __m128 pa = sse(a), pb = sse(b), pc = sse(c), pd = sse(d);
+  pa = _mm_mul_ps(pa, pa);
+  pb = _mm_mul_ps(pb, pb);
+  pc = _mm_mul_ps(pc, pc);
+  pd = _mm_mul_ps(pd, pd);
+  _MM_TRANSPOSE4_PS(pa, pb, pc, pd);
+  return eigen(_mm_add_ps(_mm_add_ps(pa, pb), _mm_add_ps(pc, pd)));
+}
+// Correctly rounded square roots of the four lanes (Eigen's may take the rsqrt estimate).
+V4 sqrt4(const V4& v) { return eigen(_mm_sqrt_ps(sse(v))); }
 #else
+V4 sqrt4(const V4& v) { return v.cwiseSqrt(); }
+V4 squared_norms(const V4& a, const V4& b, const V4& c, const V4& d) {
+  return V4(a.squaredNorm(), b.squaredNorm(), c.squaredNorm(), d.squaredNorm());
+}
 V4 v4(const Vec3& v) { return V4(v.x(), v.y(), v.z(), 0.0f); }
 V4 cross(const V4& a, const V4& b) {
   return V4(a.y() * b.z() - a.z() * b.y(), a.z() * b.x() - a.x() * b.z(), a.x() * b.y() - a.y() * b.x(), 0.0f);
@@ -73,7 +89,12 @@ V4 vec_of(const Quat& q) { return q.coeffs().cwiseProduct(xyz_mask); }
 // The quaternion (axis_s, w) for a V4 axis_s (its w lane 0).
 Quat make_quat(float w, const V4& axis_s) {
   Quat q;
+#if defined(__SSE__) || defined(_M_X64)
+  const __m128 w0 = _mm_set_ss(w);  // (w, 0, 0, 0) -> (0, 0, 0, w): Eigen would multiply by Unit(3)
+  q.coeffs() = eigen(_mm_add_ps(sse(axis_s), _mm_shuffle_ps(w0, w0, _MM_SHUFFLE(0, 1, 1, 1))));
+#else
   q.coeffs() = axis_s + V4::Unit(3) * w;
+#endif
   return q;
 }
 // v turned by the unit quaternion q: Eigen's two-cross form (v + w t + q.vec x t, t = 2 q.vec x v).
@@ -81,6 +102,12 @@ V4 rotate(const Quat& q, const V4& v) {
   const V4 qv = vec_of(q);
   const V4 t = 2.0f * cross(qv, v);
   return v + q.w() * t + cross(qv, t);
+}
+// v turned by the inverse of q (its conjugate (w, -q.vec) in the same form, the signs folded in).
+V4 rotate_inverse(const Quat& q, const V4& v) {
+  const V4 qv = vec_of(q);
+  const V4 t = 2.0f * cross(qv, v);
+  return v - q.w() * t + cross(qv, t);
 }
 
 // The part of v perpendicular to the unit axis d, normalised; false when that part is shorter
@@ -100,30 +127,45 @@ float smoothstep01(float x) {
   return x * x * (3.0f - 2.0f * x);
 }
 
-// Rotation about unit axis h taking unit a to unit b, both perpendicular to h. The half-way
-// identity gives two proportional forms, q ~ (1 + c, s h) ~ (s, (1 - c) h): the first loses
+// Rotation about unit axis h by the angle whose cosine and sine are c / rho and s / rho (rho > 0:
+// the pair need not be on the unit circle, only on one of radius rho). The half-way identity
+// gives two proportional forms, q ~ (1 + cos, sin h) ~ (sin, (1 - cos) h): the first loses
 // precision near half a turn, the second near no turn. Their sum with the second's sign made to
-// agree, (1 + c + |s|, (s + sign(s) (1 - c)) h), is a positive multiple of both with |q| >= 1 at
-// every angle: exact everywhere, w >= 0, and no branch for the data to mispredict.
-Quat turn_about_axis(const V4& h, const V4& a, const V4& b) {
-  const float c = a.dot(b);
-  const float s = cross(a, b).dot(h);
-  const float w = 1.0f + c + std::abs(s);
-  const float x = s + std::copysign(1.0f - c, s);
+// agree, (1 + cos + |sin|, (sin + sign(sin) (1 - cos)) h), is a positive multiple of both with
+// |q| >= 1 at every angle: exact everywhere, w >= 0, and no branch for the data to mispredict.
+Quat turn_about_axis(const V4& h, float rho, float c, float s) {
+  const float w = rho + c + std::abs(s);
+  const float x = s + std::copysign(rho - c, s);
   const float r = detail::inv_sqrt(w * w + x * x);
   return make_quat(w * r, h * (x * r));
+}
+
+// a0 x b0 + a1 x b1 + a2 x b2: each cross product's closing shuffle is shared.
+V4 cross_sum(const V4& a0, const V4& b0, const V4& a1, const V4& b1, const V4& a2, const V4& b2) {
+#if defined(__SSE__) || defined(_M_X64)
+  auto zxy = [](const V4& a, const V4& b) {  // (a x b) with its lanes in z, x, y order
+    const __m128 pa = sse(a), pb = sse(b);
+    return _mm_sub_ps(_mm_mul_ps(pa, _mm_shuffle_ps(pb, pb, _MM_SHUFFLE(3, 0, 2, 1))),
+                      _mm_mul_ps(_mm_shuffle_ps(pa, pa, _MM_SHUFFLE(3, 0, 2, 1)), pb));
+  };
+  const __m128 c = _mm_add_ps(_mm_add_ps(zxy(a0, b0), zxy(a1, b1)), zxy(a2, b2));
+  return eigen(_mm_shuffle_ps(c, c, _MM_SHUFFLE(3, 0, 2, 1)));
+#else
+  return cross(a0, b0) + cross(a1, b1) + cross(a2, b2);
+#endif
 }
 
 // The rotation taking the orthonormal frame (x0, y0, z0) onto (x1, y1, z1), w >= 0. For
 // R = x1 x0^T + y1 y0^T + z1 z0^T the quaternion is proportional to (1 + trace R, vee(R - R^T)),
 // and both need only the frames' dots and crosses, no matrix. That form loses precision as the
-// turn nears half a turn (1 + trace -> 0; about a fifth of random turns are past 161 degrees):
-// there the largest of the other three proportional forms is taken (Shepperd's method).
+// turn nears half a turn (1 + trace -> 0; 7% of random turns are past 174 degrees, where the
+// error would grow past ~5 ulps): there the largest of the other three proportional forms is taken
+// (Shepperd's method).
 Quat frame_to_frame(const V4& x0, const V4& y0, const V4& z0, const V4& x1, const V4& y1, const V4& z1) {
-  const float w = 1.0f + x0.dot(x1) + y0.dot(y1) + z0.dot(z1);  // 4 cos^2(angle / 2)
-  const V4 vee = cross(x0, x1) + cross(y0, y1) + cross(z0, z1);
+  const float w = 1.0f + (x0.cwiseProduct(x1) + y0.cwiseProduct(y1) + z0.cwiseProduct(z1)).sum();  // 4 cos^2(angle / 2)
+  const V4 vee = cross_sum(x0, x1, y0, y1, z0, z1);
   V4 q;  // (x, y, z, w), unnormalised
-  if (w > 0.1f) {  // turns up to ~161 degrees: rounding amplified at most ~3x
+  if (w > 0.01f) {  // turns up to ~174 degrees: |q| = 2 sqrt(w), rounding amplified at most ~5x
     q = vee + V4(0.0f, 0.0f, 0.0f, w);
   } else {
     // Columns of R: R e_j = x1 x0_j + y1 y0_j + z1 z0_j.
@@ -161,19 +203,17 @@ Triangle solve_triangle(float l1, float l2, float d) {
   const float s4 = std::max(0.0f, d + l1 - l2);
   const float area4 = std::sqrt(s1 * s2 * s3 * s4);  // 4 x area
   // The law of cosines gives cos_bend = (d^2 - l1^2 - l2^2) / (2 l1 l2) and sin_bend = area4 /
-  // (2 l1 l2); as a pair they share the denominator, and putting the pair back on the unit circle
-  // (needed anyway: the two formulas round differently, and disagree outright at the triangle's
-  // limits, a clamped distance) removes it. The same for the root angle, over 2 l1 d. The pairs
-  // are taken in units of the reach (after the differences above, which must see the clamped
-  // distance exactly) so that their squares cannot underflow for tiny limbs.
+  // (2 l1 l2), the root angle the same over 2 l1 d: one reciprocal of 2 l1 l2 d serves both. Each
+  // value is accurate to a few ulps (no cancellation at either limit of the triangle), so a pair
+  // is on the unit circle to rounding; the rotations built from them are normalised anyway. The
+  // numerators are taken in units of the reach (after the differences above, which must see the
+  // clamped distance exactly) so that their squares cannot underflow for tiny limbs.
   const float unit = 1.0f / (l1 + l2);
-  const float unit2 = unit * unit;
-  const float cb = (d * d - l1 * l1 - l2 * l2) * unit2;
-  const float cr = (l1 * l1 + d * d - l2 * l2) * unit2;
-  const float sn = area4 * unit2;
-  const float rb = detail::inv_sqrt(cb * cb + sn * sn);
-  const float rr = detail::inv_sqrt(cr * cr + sn * sn);
-  return {cb * rb, sn * rb, cr * rr, sn * rr};
+  const float a = l1 * unit, b = l2 * unit, c = d * unit;
+  const float inv = 0.5f / (a * b * c);
+  const float inv_bend = inv * c, inv_root = inv * b;
+  const float sn = area4 * unit * unit;
+  return {(c * c - a * a - b * b) * inv_bend, sn * inv_bend, (a * a + c * c - b * b) * inv_root, sn * inv_root};
 }
 
 // Rotates unit n (perpendicular to unit axis d) about d by an angle given as cosine and sine.
@@ -205,8 +245,6 @@ struct ParentSpace {
 // overflowing), so then check_rules() has the final word and the message.
 bool passes_screen(const TwoBoneIK& j, float det) {
   const Mat4& p = j.root_parent_ms;
-  const bool affine = (p(3, 0) == 0.0f) & (p(3, 1) == 0.0f) & (p(3, 2) == 0.0f) & (p(3, 3) == 1.0f) &
-                      (std::abs(det) > 1e-12f) & std::isfinite(det);
   const V4 s1(j.position_weight, j.rotation_weight, j.pole_weight, j.pole_fade_angle);
   const V4 s2(j.soften, j.stretch_start, j.stretch_max_scale, j.reach_tolerance);
 #if defined(__SSE__) || defined(_M_X64)
@@ -214,18 +252,37 @@ bool passes_screen(const TwoBoneIK& j, float det) {
   // lane of the sum NaN (or infinite, which the * 0 turns into NaN). Summed as a tree of vector
   // adds (Eigen evaluates a sum this long lane by lane).
   auto add = [](__m128 a, __m128 b) { return _mm_add_ps(a, b); };
-  auto col = [&p](int c) { return _mm_load_ps(p.data() + 4 * c); };
   auto vec = [](const Vec3& v) { return sse(v4(v)); };
-  const __m128 quats = add(add(sse(j.root_local.rotation.coeffs()), sse(j.mid_in_root.rotation.coeffs())),
-                           add(sse(j.tip_in_mid.rotation.coeffs()), sse(j.target_rotation_ms.coeffs())));
-  const __m128 locals = add(add(add(vec(j.root_local.translation), vec(j.root_local.scale)),
-                                add(vec(j.mid_in_root.translation), vec(j.mid_in_root.scale))),
-                            add(vec(j.tip_in_mid.translation), vec(j.tip_in_mid.scale)));
+  const __m128 col0 = _mm_load_ps(p.data()), col1 = _mm_load_ps(p.data() + 4);
+  const __m128 col2 = _mm_load_ps(p.data() + 8), col3 = _mm_load_ps(p.data() + 12);
+  // A LocalTransform is three 16-byte blocks when its Vec3s are padded to the Quat's alignment
+  // (known at compile time): the translations and scales then load whole, and the padding lanes
+  // (any bits) are cleared after the sum.
+  __m128 vectors;
+  const LocalTransform& lt = j.root_local;
+  const auto* base = reinterpret_cast<const char*>(&lt);
+  if (alignof(LocalTransform) == 16 && reinterpret_cast<const char*>(&lt.rotation) - base == 16 &&
+      reinterpret_cast<const char*>(&lt.scale) - base == 32) {
+    auto blocks = [](const LocalTransform& l) {
+      return _mm_add_ps(_mm_load_ps(l.translation.data()), _mm_load_ps(l.scale.data()));
+    };
+    const __m128 sum = add(add(blocks(j.root_local), blocks(j.mid_in_root)), blocks(j.tip_in_mid));
+    vectors = _mm_movelh_ps(sum, _mm_unpackhi_ps(sum, _mm_setzero_ps()));  // (x, y, z, 0)
+  } else {
+    vectors = add(add(add(vec(j.root_local.translation), vec(j.root_local.scale)),
+                      add(vec(j.mid_in_root.translation), vec(j.mid_in_root.scale))),
+                  add(vec(j.tip_in_mid.translation), vec(j.tip_in_mid.scale)));
+  }
+  __m128 q0 = sse(j.root_local.rotation.coeffs()), q1 = sse(j.mid_in_root.rotation.coeffs());
+  __m128 q2 = sse(j.tip_in_mid.rotation.coeffs()), q3 = sse(j.target_rotation_ms.coeffs());
   const __m128 others = add(add(vec(j.target_ms), vec(j.pole_ms)),
                             add(j.previous_bend_ms != nullptr ? vec(*j.previous_bend_ms) : _mm_setzero_ps(),
                                 add(add(sse(s1), sse(s2)), _mm_set_ss(j.twist_angle))));
-  const __m128 sum = add(add(add(col(0), col(1)), add(col(2), col(3))), add(quats, add(locals, others)));
+  const __m128 sum = add(add(add(col0, col1), add(col2, col3)), add(add(add(q0, q1), add(q2, q3)), add(vectors, others)));
   __m128 ok = _mm_cmpeq_ps(_mm_mul_ps(sum, _mm_setzero_ps()), _mm_setzero_ps());
+  // Affine: the last row (lane 3 of each column) is 0 0 0 1.
+  const __m128 row3 = _mm_movehl_ps(_mm_unpackhi_ps(col2, col3), _mm_unpackhi_ps(col0, col1));
+  ok = _mm_and_ps(ok, _mm_cmpeq_ps(row3, _mm_setr_ps(0.0f, 0.0f, 0.0f, 1.0f)));
   // The scalar settings' ranges as vector bounds: lo < x <= hi for soften, stretch_start and
   // reach_tolerance, lo <= x <= hi for the others (stretch_max_scale >= 1 as > 0.99999994f, the float below 1).
   // NaN fails every compare.
@@ -235,8 +292,6 @@ bool passes_screen(const TwoBoneIK& j, float det) {
   ok = _mm_and_ps(ok, _mm_cmple_ps(sse(s2), _mm_setr_ps(1.0f, 1.0f, 10.0f, std::numeric_limits<float>::max())));
   // The four rotations' squared norms side by side (a transpose, then three adds): |n - 1| < 2e-3
   // as in detail::unit().
-  __m128 q0 = sse(j.root_local.rotation.coeffs()), q1 = sse(j.mid_in_root.rotation.coeffs());
-  __m128 q2 = sse(j.tip_in_mid.rotation.coeffs()), q3 = sse(j.target_rotation_ms.coeffs());
   q0 = _mm_mul_ps(q0, q0);
   q1 = _mm_mul_ps(q1, q1);
   q2 = _mm_mul_ps(q2, q2);
@@ -245,8 +300,12 @@ bool passes_screen(const TwoBoneIK& j, float det) {
   const __m128 n1 = _mm_sub_ps(_mm_add_ps(_mm_add_ps(q0, q1), _mm_add_ps(q2, q3)), _mm_set1_ps(1.0f));
   const __m128 abs_n1 = _mm_andnot_ps(_mm_set1_ps(-0.0f), n1);
   ok = _mm_and_ps(ok, _mm_cmplt_ps(abs_n1, _mm_set1_ps(2e-3f)));
-  return affine & (_mm_movemask_ps(ok) == 0xF);
+  // |det| in (1e-12, FLT_MAX]: invertible, and finite (the matrix's entries are, its det may not be).
+  const float abs_det = std::abs(det);
+  return (abs_det > 1e-12f) & (abs_det <= std::numeric_limits<float>::max()) & (_mm_movemask_ps(ok) == 0xF);
 #else
+  const bool affine = (p(3, 0) == 0.0f) & (p(3, 1) == 0.0f) & (p(3, 2) == 0.0f) & (p(3, 3) == 1.0f) &
+                      (std::abs(det) > 1e-12f) & std::isfinite(det);
   auto finite = [](const auto& m) { return m.allFinite(); };
   auto in01 = [](float w) { return w >= 0.0f && w <= 1.0f; };
   return affine && finite(p) && finite(j.root_local.translation) && finite(j.root_local.rotation.coeffs()) &&
@@ -309,37 +368,48 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
     if (!status) return status;
   }
 
-  // The limb in root space. Rotations compose as quaternions because scales inside the limb are
+  // The solve happens in the root joint's frame: root space turned by the root's rotation (not
+  // scaled) about the root. There the upper bone is the mid's scaled translation as it stands and
+  // the rotation found for the root is its correction as it stands; only the target and the pole
+  // are turned in, two rotations where the limb and the corrections would take four and a
+  // quaternion product. Rotations compose as quaternions because scales inside the limb are
   // uniform; positions use the full scale vectors, so the incoming pose is reproduced exactly.
   const Quat& q_root = root_local.rotation;
+  const Quat& q_mid = mid_in_root.rotation;
   const V4 a = v4(root_local.translation);
   const V4 s_root = v4(root_local.scale);
-  const V4 u = rotate(q_root, s_root.cwiseProduct(v4(mid_in_root.translation)));
-  const V4 v = rotate(q_root, s_root.cwiseProduct(rotate(mid_in_root.rotation,
-                                                         v4(mid_in_root.scale).cwiseProduct(v4(tip_in_mid.translation)))));
-  const V4 t = ps.point_to_root(v4(target_ms));
+  const V4 u = s_root.cwiseProduct(v4(mid_in_root.translation));
+  const V4 v = s_root.cwiseProduct(rotate(q_mid, v4(mid_in_root.scale).cwiseProduct(v4(tip_in_mid.translation))));
+  const V4 t = rotate_inverse(q_root, ps.point_to_root(v4(target_ms)) - a);  // the root is the origin
 
-  const float l1 = u.norm();
-  const float l2 = v.norm();
+  // The bone lengths, the target's distance (correctly rounded, not inv_sqrt's: near full
+  // extension the knee angle goes as the square root of reach - distance, so the distance's last
+  // bits show in the result) and the incoming hinge's squared length, side by side.
+  const V4 hinge_raw = cross(u, v);
+  const V4 n2 = squared_norms(u, v, t, hinge_raw);
+  const V4 norms = sqrt4(n2);
+  const float l1 = norms.x();
+  const float l2 = norms.y();
+  const float dist = norms.z();
+  const float hinge2 = n2.w();
   const float length = l1 + l2;
   const float eps = 1e-6f * length;
 
-  Quat d_root = Quat::Identity();  // root-space rotation of the root joint
-  Quat d_mid = Quat::Identity();   // root-space rotation of the mid joint, applied before d_root
+  Quat d_root = Quat::Identity();  // rotation of the root joint, in its own frame
+  Quat d_mid = Quat::Identity();   // rotation of the mid joint, in the root's frame, applied first
   float k = 1.0f;                  // stretch scale
   V4 bend = V4::Zero();
+  // Where the solved tip lands, when the triangle fixes it (dir * d); the report needs no FK then.
+  bool tip_from_triangle = false;
+  V4 dir = V4::Zero();
+  float d = 0.0f;
 
-  const V4 to_target = t - a;
-  // A correctly rounded distance (not inv_sqrt's): near full extension the knee angle goes as the
-  // square root of reach - distance, so the distance's last bits show in the result.
-  const float dist = to_target.norm();
-  const V4 c_in = u + v;  // incoming tip, relative to the root
+  const V4 c_in = u + v;  // incoming tip
 
   if (length > detail::tiny) {
     // Direction to aim at; a target on the root keeps the incoming direction.
-    V4 dir;
     if (dist > eps) {
-      dir = to_target / dist;
+      dir = t / dist;
     } else if (const float ext_in = c_in.norm(); ext_in > eps) {
       dir = c_in / ext_in;
     } else {
@@ -356,7 +426,7 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
     const float l1s = l1 * k;
     const float l2s = l2 * k;
     const float reach = length * k;
-    float d = reach_dist;
+    d = reach_dist;
     if (soften < 1.0f) {
       // Past soften * reach the distance follows reach - r * exp(-x / r): slope 1 where it starts
       // (no kink) and full extension only at infinity (no pop).
@@ -371,10 +441,9 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
 
     // Bend direction: perpendicular to dir, from the incoming plane, the pole and the guard.
     constexpr float min_sine = 1e-3f;
-    const V4 hinge_raw = cross(u, v);
-    const float hinge2 = hinge_raw.squaredNorm();
     const bool has_plane = hinge2 > 1e-8f * l1 * l1 * l2 * l2;
-    const V4 hinge_in = has_plane ? V4(hinge_raw * detail::inv_sqrt(hinge2)) : V4::Zero();
+    const float inv_hinge = has_plane ? detail::inv_sqrt(hinge2) : 0.0f;
+    const V4 hinge_in = hinge_raw * inv_hinge;
     V4 n_in = V4::Zero(), n_prev = V4::Zero(), n_pole = V4::Zero();
     bool n_in_ok = false;
     if (has_plane) {
@@ -387,8 +456,9 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
         n_in_ok = true;
       }
     }
-    const bool n_prev_ok = previous_bend_ms != nullptr &&
-                           perpendicular_unit(ps.vector_to_root(v4(*previous_bend_ms)), dir, min_sine, n_prev);
+    const bool n_prev_ok =
+        previous_bend_ms != nullptr &&
+        perpendicular_unit(rotate_inverse(q_root, ps.vector_to_root(v4(*previous_bend_ms))), dir, min_sine, n_prev);
     if (!n_in_ok && n_prev_ok) {
       n_in = n_prev;
       n_in_ok = true;
@@ -397,19 +467,21 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
 
     float w_pole = 0.0f;
     if (bend_source != BendSource::incoming && pole_weight > 0.0f) {
-      const V4 p = bend_source == BendSource::pole_vector ? ps.vector_to_root(v4(pole_ms))
-                                                          : V4(ps.point_to_root(v4(pole_ms)) - a);
+      const V4 p_root = bend_source == BendSource::pole_vector ? ps.vector_to_root(v4(pole_ms))
+                                                               : V4(ps.point_to_root(v4(pole_ms)) - a);
+      const V4 p = rotate_inverse(q_root, p_root);
       const V4 p_perp = p - dir * p.dot(dir);
       const float pn2 = p.squaredNorm();
       const float ppn2 = p_perp.squaredNorm();
       if (pn2 > 0.0f && ppn2 > 1e-12f * pn2) {
         const float inv_ppn = detail::inv_sqrt(ppn2);
-        // The fade compares sines; sin(a) ~ a over the setting's useful range, and no sinf per
-        // run. Past the fade angle the smoothstep is exactly 1: skip its division.
+        // The fade compares sines (sin a ~ a over the setting's useful range, and no sinf per
+        // run), squared first: past the fade angle the smoothstep is exactly 1, and neither its
+        // division nor the sine's square root is needed.
         float fade = 1.0f;
-        if (pole_fade_angle > 0.0f) {
+        if (ppn2 < pole_fade_angle * pole_fade_angle * pn2) {
           const float sine = ppn2 * inv_ppn * detail::inv_sqrt(pn2);
-          if (sine < pole_fade_angle) fade = smoothstep01(sine / pole_fade_angle);
+          fade = smoothstep01(sine / pole_fade_angle);
         }
         w_pole = pole_weight * fade;
         n_pole = p_perp * inv_ppn;
@@ -448,12 +520,28 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
       // Mid: the bend between the bones from the triangle (law of cosines), a turn about the hinge.
       const Triangle tri = solve_triangle(l1s, l2s, d);
       const V4 y0 = cross(hinge, x0);
-      const V4 v_new = x0 * tri.cos_bend + y0 * tri.sin_bend;
-      d_mid = turn_about_axis(hinge, v / l2, v_new);
-      // Root: carry the frame (upper bone, hinge) onto (new upper bone, new hinge).
+      // The turn of the lower bone about the hinge, as rho (cos, sin) of its angle.
+      float rho = 1.0f, c = 0.0f, s = 0.0f;
+      if (has_plane) {
+        // The incoming bend angle b0 is (u.v, |u x v|) on a circle of radius l1 l2 (Lagrange's
+        // identity), so the turn b1 - b0 needs one dot product and no new vectors.
+        const float c0 = u.dot(v), s0 = hinge2 * inv_hinge;
+        rho = l1 * l2;
+        c = tri.cos_bend * c0 + tri.sin_bend * s0;
+        s = tri.sin_bend * c0 - tri.cos_bend * s0;
+      } else {
+        const V4 from = v / l2, to = x0 * tri.cos_bend + y0 * tri.sin_bend;
+        c = from.dot(to);
+        s = cross(from, to).dot(hinge);
+      }
+      d_mid = turn_about_axis(hinge, rho, c, s);
+      // Root: carry the frame (upper bone, hinge) onto (new upper bone, new hinge). The new frame
+      // is (x1, z1 x x1, z1) with z1 = bend x dir; as bend is perpendicular to dir, z1 x x1 is
+      // sin_root dir - cos_root bend.
       const V4 x1 = dir * tri.cos_root + bend * tri.sin_root;
       const V4 z1 = cross(bend, dir);
-      d_root = frame_to_frame(x0, y0, hinge, x1, cross(z1, x1), z1);
+      d_root = frame_to_frame(x0, y0, hinge, x1, dir * tri.sin_root - bend * tri.cos_root, z1);
+      tip_from_triangle = true;
     } else if (l1 > eps) {
       d_root = detail::rotation_between(v3(u), v3(dir));  // the lower bone has no length: aim the upper one
     } else {
@@ -466,21 +554,20 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
     d_root = detail::scale_rotation(d_root, position_weight);
     d_mid = detail::scale_rotation(d_mid, position_weight);
     k = 1.0f + (k - 1.0f) * position_weight;
+    tip_from_triangle = false;
   }
-  // The corrections are the root-space turns seen from the joints' own frames: q^-1 d q keeps
-  // d's w and turns its axis by q^-1, one rotation of a vector instead of two quaternion
-  // products; unit to rounding, no normalisation. An untouched joint gets exactly identity, so
-  // weight 0 reproduces the input bit for bit.
-  const Quat identity = Quat::Identity();
-  if (d_root.coeffs() != identity.coeffs())
-    out.root_correction = make_quat(d_root.w(), rotate(q_root.conjugate(), vec_of(d_root)));
-  if (d_mid.coeffs() != identity.coeffs())
-    out.mid_correction = make_quat(d_mid.w(), rotate((q_root * mid_in_root.rotation).conjugate(), vec_of(d_mid)));
+  // The root's turn is its correction as it stands. The mid's, seen from the mid's own frame:
+  // q^-1 d q keeps d's w and turns its axis by q^-1, one rotation of a vector instead of two
+  // quaternion products; unit to rounding, no normalisation. An untouched joint gets exactly
+  // identity, so weight 0 reproduces the input bit for bit.
+  out.root_correction = d_root;
+  if (d_mid.coeffs() != Quat::Identity().coeffs())
+    out.mid_correction = make_quat(d_mid.w(), rotate_inverse(q_mid, vec_of(d_mid)));
   out.stretch_scale = k;
 
-  // Tip: the corrected limb carries the tip's frame along by d_root * d_mid.
+  // Tip: the corrected limb carries the tip's frame along by d_root * d_mid (root joint's frame).
   if (tip_rotation != TipRotation::keep_local && rotation_weight > 0.0f) {
-    const Quat q_tip = q_root * mid_in_root.rotation * tip_in_mid.rotation;
+    const Quat q_tip = q_mid * tip_in_mid.rotation;
     const Quat carried = d_root * d_mid;
     Quat tip_corr;
     if (tip_rotation == TipRotation::keep_model) {
@@ -488,18 +575,26 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
     } else {
       detail::RootSpace rs;  // the parent's rotation, only for match_target
       detail::make_root_space(root_parent_ms, rs, true);
-      tip_corr = (carried * q_tip).conjugate() * rs.rotation_to_root(target_rotation_ms);
+      tip_corr = (q_root * carried * q_tip).conjugate() * rs.rotation_to_root(target_rotation_ms);
     }
     out.tip_correction = detail::scale_rotation(detail::positive_w(tip_corr.normalized()), rotation_weight);
   }
 
-  // Report in model space: where the tip landed, and the bend for next frame's guard.
-  const V4 tip_new = a + rotate(d_root, u * k + rotate(d_mid, v * k));
-  out.distance_ms = ps.vector_to_model(tip_new - t).norm();
-  const float length_ms = (ps.vector_to_model(u).norm() + ps.vector_to_model(v).norm()) * k;
-  out.reached = out.distance_ms <= reach_tolerance * length_ms;
+  // Report in model space: how far the tip landed from the target, and the bend for next frame's
+  // guard. A tip placed by the triangle is at dir * d; when that is the target itself (d == dist,
+  // the common reachable case) the distance is zero and reached needs no lengths. The rounding of
+  // the rotations (about 1e-7 of the reach) is not counted.
+  if (!(tip_from_triangle && d == dist && dist > eps)) {
+    const V4 tip_new = tip_from_triangle ? V4(dir * d) : rotate(d_root, u * k + rotate(d_mid, v * k));
+    out.distance_ms = ps.vector_to_model(rotate(q_root, tip_new - t)).norm();
+    const float length_ms =
+        (ps.vector_to_model(rotate(q_root, u)).norm() + ps.vector_to_model(rotate(q_root, v)).norm()) * k;
+    out.reached = out.distance_ms <= reach_tolerance * length_ms;
+  } else {
+    out.reached = true;
+  }
   if (bend.squaredNorm() > 0.0f) {
-    const V4 b_ms = ps.vector_to_model(bend);
+    const V4 b_ms = ps.vector_to_model(rotate(q_root, bend));
     const float bn2 = b_ms.squaredNorm();
     if (bn2 > 0.0f) out.bend_direction_ms = v3(b_ms * detail::inv_sqrt(bn2));
   }
