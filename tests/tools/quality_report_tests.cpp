@@ -56,7 +56,8 @@ Motion step_in_place(const Skeleton& s, float slide) {
     m.times.push_back(f / 30.0f);
     std::vector<Transform> pose = s.rest;
     const bool left_down = f >= 25 || f <= 9;
-    const int left_step = f >= 25 ? f - 25 : f + 5;  // 0..14 over the contact; frames 0 and 30 agree
+    const int left_step =
+        f >= 25 ? f - 25 : f + 5;  // 0..14 over the contact; frames 0 and 30 agree
     const float wobble = slide * float(left_step <= 7 ? left_step : 14 - left_step);
     pose[1].translation = left_down ? Vec3(0.1f, 0.05f, wobble) : Vec3(0.1f, 0.25f, 0.0f);
     const bool right_down = f >= 10 && f <= 24;
@@ -80,7 +81,9 @@ cli::QualityReport measure(const Skeleton& s, const Motion& source, const Motion
   return *r;
 }
 
-std::string shell_quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+std::string shell_quoted(const fs::path& p) {
+  return "'" + p.string() + "'";
+}
 
 int line_count(const std::string& s) {
   int n = 0;
@@ -152,7 +155,8 @@ TEST_CASE("quality report: an unchanged clip measures the same before and after"
   CHECK(j["feet"][0]["toe"] == "toe_l");
 }
 
-TEST_CASE("quality report: a fixed slide shows as skate before and none after", "[tools][quality]") {
+TEST_CASE("quality report: a fixed slide shows as skate before and none after",
+          "[tools][quality]") {
   const Skeleton s = two_feet();
   const Motion source = step_in_place(s, 0.001f);
   const Motion fixed = step_in_place(s, 0.0f);
@@ -205,9 +209,10 @@ TEST_CASE("bake --report and --html measure the walker before and after", "[tool
   const auto input = ikg::test::sample_character();
   const std::string identity = std::string(IKG_SOURCE_DIR) + "/samples/graphs/identity.json";
   const auto bake = [&](const std::string& graph, const std::string& tag) {
-    return run_ikgraph("bake " + shell_quoted(fs::path(graph)) + " --input " + shell_quoted(input) + " --output " +
-                       shell_quoted(dir / (tag + ".glb")) + " --report " + shell_quoted(dir / (tag + ".json")) +
-                       " --html " + shell_quoted(dir / (tag + ".html")));
+    return run_ikgraph("bake " + shell_quoted(fs::path(graph)) + " --input " + shell_quoted(input) +
+                       " --output " + shell_quoted(dir / (tag + ".glb")) + " --report " +
+                       shell_quoted(dir / (tag + ".json")) + " --html " +
+                       shell_quoted(dir / (tag + ".html")));
   };
   const auto r = bake(identity, "id");
   INFO(r.err);
@@ -235,9 +240,11 @@ TEST_CASE("bake --report and --html measure the walker before and after", "[tool
   CHECK(ikg::test::read_file(dir / "again.html") == page);
 
   // A graph that moves the feet: the baked clip deviates from the source.
-  const auto fixed = bake(std::string(IKG_SOURCE_DIR) + "/samples/graphs/walker_legs_fixed.json", "fixed");
+  const auto fixed =
+      bake(std::string(IKG_SOURCE_DIR) + "/samples/graphs/walker_legs_fixed.json", "fixed");
   REQUIRE(fixed.exit_code == 0);
-  const auto f = nlohmann::json::parse(ikg::test::read_file(dir / "fixed.json"))["clips"][0]["quality"];
+  const auto f =
+      nlohmann::json::parse(ikg::test::read_file(dir / "fixed.json"))["clips"][0]["quality"];
   CHECK(f["baked"]["max_rotation_deviation"].get<double>() > 0.01);
   CHECK(f["baked"]["total_skate"] != f["source"]["total_skate"]);
 }
@@ -248,8 +255,9 @@ TEST_CASE("bake --html and --report path problems: one line, exit 2, nothing wri
   const auto input = ikg::test::sample_character();
   const std::string identity = std::string(IKG_SOURCE_DIR) + "/samples/graphs/identity.json";
   const auto bake = [&](const std::string& extra) {
-    return run_ikgraph("bake " + shell_quoted(fs::path(identity)) + " --input " + shell_quoted(input) +
-                       " --output " + shell_quoted(dir / "out.glb") + " " + extra);
+    return run_ikgraph("bake " + shell_quoted(fs::path(identity)) + " --input " +
+                       shell_quoted(input) + " --output " + shell_quoted(dir / "out.glb") + " " +
+                       extra);
   };
   SECTION("a page in a folder that does not exist") {
     const auto r = bake("--report " + shell_quoted(dir / "r.json") + " --html " +
@@ -290,9 +298,10 @@ TEST_CASE("bake --html and --report path problems: one line, exit 2, nothing wri
 TEST_CASE("ikgraph test: metric bounds pass and fail, one line each with the value and the bound",
           "[tools][quality][graph_tests]") {
   ikg::test::TempDir dir;
-  const std::string head = R"({"ikgraph_test": 1, "input": ")" + ikg::test::sample_character().string() +
-                           R"(", "graph": ")" + std::string(IKG_SOURCE_DIR) +
-                           R"(/samples/graphs/identity.json", "clip": "Walk", "feet": "foot_l:toe_l,foot_r:toe_r", "expect": )";
+  const std::string head =
+      R"({"ikgraph_test": 1, "input": ")" + ikg::test::sample_character().string() +
+      R"(", "graph": ")" + std::string(IKG_SOURCE_DIR) +
+      R"(/samples/graphs/identity.json", "clip": "Walk", "feet": "foot_l:toe_l,foot_r:toe_r", "expect": )";
   ikg::test::write_file(dir / "pass.test.json", head + R"([
       {"metric": "max_rotation_deviation", "max": 1e-6},
       {"metric": "peak_angular_acceleration", "max_ratio_to_source": 1.0},
@@ -332,15 +341,17 @@ TEST_CASE("html report renders in headless Chromium with its plots", "[tools][ht
     IKG_SKIP("chromium not installed (Debian package chromium)");
   ikg::test::TempDir dir;
   const std::string graph = std::string(IKG_SOURCE_DIR) + "/samples/graphs/walker_legs_fixed.json";
-  const auto r = run_ikgraph("bake " + shell_quoted(fs::path(graph)) + " --input " +
-                             shell_quoted(ikg::test::sample_character()) + " --output " +
-                             shell_quoted(dir / "o.glb") + " --html " + shell_quoted(dir / "page.html"));
+  const auto r =
+      run_ikgraph("bake " + shell_quoted(fs::path(graph)) + " --input " +
+                  shell_quoted(ikg::test::sample_character()) + " --output " +
+                  shell_quoted(dir / "o.glb") + " --html " + shell_quoted(dir / "page.html"));
   REQUIRE(r.exit_code == 0);
   // --dump-dom prints the DOM after parsing and layout: what a browser made of the page.
   const std::string command =
       "chromium --headless --no-sandbox --disable-gpu --no-first-run --user-data-dir=" +
-      shell_quoted(dir / "profile") + " --dump-dom " + shell_quoted("file://" + (dir / "page.html").string()) +
-      " > " + shell_quoted(dir / "dom.html") + " 2> " + shell_quoted(dir / "chromium.log");
+      shell_quoted(dir / "profile") + " --dump-dom " +
+      shell_quoted("file://" + (dir / "page.html").string()) + " > " +
+      shell_quoted(dir / "dom.html") + " 2> " + shell_quoted(dir / "chromium.log");
   const int status = std::system(command.c_str());
   INFO(ikg::test::read_file(dir / "chromium.log"));
   REQUIRE(status == 0);

@@ -30,12 +30,23 @@ std::string escape(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&#39;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -103,7 +114,9 @@ std::string line_plot(const std::string& id, const std::string& title, const std
     if (hi - lo < 1e-6) lo -= 0.5, hi += 0.5;
     const double pad = 0.05 * (hi - lo);
     lo -= pad, hi += pad;
-    auto y_of = [&](double v) { return top + panel_height - (v * scale - lo) / (hi - lo) * panel_height; };
+    auto y_of = [&](double v) {
+      return top + panel_height - (v * scale - lo) / (hi - lo) * panel_height;
+    };
     s += "<g class=\"panel\" data-foot=\"" + escape(f.name) + "\">\n";
     s += "<text class=\"panel-title\" x=\"" + num(left) + "\" y=\"" + num(top - 8) + "\">" +
          escape(f.name) + "</text>\n";
@@ -117,17 +130,17 @@ std::string line_plot(const std::string& id, const std::string& title, const std
     const double ystep = yt.size() > 1 ? yt[1] - yt[0] : hi - lo;
     for (double v : yt) {
       const double y = top + panel_height - (v - lo) / (hi - lo) * panel_height;
-      s += "<line class=\"grid\" x1=\"" + num(left) + "\" y1=\"" + num(y) + "\" x2=\"" + num(left + w) +
-           "\" y2=\"" + num(y) + "\"/><text class=\"tick\" x=\"" + num(left - 4) + "\" y=\"" +
-           num(y + 4) + "\" text-anchor=\"end\">" + tick_label(v, ystep) + "</text>\n";
+      s += "<line class=\"grid\" x1=\"" + num(left) + "\" y1=\"" + num(y) + "\" x2=\"" +
+           num(left + w) + "\" y2=\"" + num(y) + "\"/><text class=\"tick\" x=\"" + num(left - 4) +
+           "\" y=\"" + num(y + 4) + "\" text-anchor=\"end\">" + tick_label(v, ystep) + "</text>\n";
     }
     const std::vector<double> xt = ticks(t0, t1);
     const double xstep = xt.size() > 1 ? xt[1] - xt[0] : t1 - t0;
     for (double t : xt)
       s += "<text class=\"tick\" x=\"" + num(x_of(t)) + "\" y=\"" + num(top + panel_height + 14) +
            "\" text-anchor=\"middle\">" + tick_label(t, xstep) + "</text>\n";
-    s += "<text class=\"axis\" x=\"" + num(left + w + 6) + "\" y=\"" + num(top + panel_height + 14) +
-         "\">s</text>\n";
+    s += "<text class=\"axis\" x=\"" + num(left + w + 6) + "\" y=\"" +
+         num(top + panel_height + 14) + "\">s</text>\n";
     s += "<text class=\"axis\" x=\"" + num(left - 4) + "\" y=\"" + num(top - 8) +
          "\" text-anchor=\"end\">" + escape(units) + "</text>\n";
     for (const auto& [cls, v] : {std::pair{"source", f.source}, std::pair{"baked", f.baked}}) {
@@ -148,9 +161,9 @@ std::string skate_chart(const std::string& id, const QualityReport& q, const Ske
   const std::size_t n = std::min(q.source.contacts.size(), q.baked.contacts.size());
   const double top = 16.0, h = 160.0, bottom = 44.0;
   const double height = top + h + bottom;
-  std::string s = "<h3>Skate per contact</h3>\n<svg id=\"" + id +
-                  "\" class=\"plot\" width=\"" + num(plot_width) + "\" height=\"" + num(height) +
-                  "\" viewBox=\"0 0 " + num(plot_width) + " " + num(height) + "\" role=\"img\">\n";
+  std::string s = "<h3>Skate per contact</h3>\n<svg id=\"" + id + "\" class=\"plot\" width=\"" +
+                  num(plot_width) + "\" height=\"" + num(height) + "\" viewBox=\"0 0 " +
+                  num(plot_width) + " " + num(height) + "\" role=\"img\">\n";
   double hi = 0.0;
   for (std::size_t i = 0; i < n; ++i)
     hi = std::max({hi, double(q.source.contacts[i].skate), double(q.baked.contacts[i].skate)});
@@ -162,9 +175,9 @@ std::string skate_chart(const std::string& id, const QualityReport& q, const Ske
   const double ystep = yt.size() > 1 ? yt[1] - yt[0] : hi;
   for (double v : yt) {
     const double y = top + h - v / hi * h;
-    s += "<line class=\"grid\" x1=\"" + num(left) + "\" y1=\"" + num(y) + "\" x2=\"" + num(left + w) +
-         "\" y2=\"" + num(y) + "\"/><text class=\"tick\" x=\"" + num(left - 4) + "\" y=\"" +
-         num(y + 4) + "\" text-anchor=\"end\">" + tick_label(v, ystep) + "</text>\n";
+    s += "<line class=\"grid\" x1=\"" + num(left) + "\" y1=\"" + num(y) + "\" x2=\"" +
+         num(left + w) + "\" y2=\"" + num(y) + "\"/><text class=\"tick\" x=\"" + num(left - 4) +
+         "\" y=\"" + num(y + 4) + "\" text-anchor=\"end\">" + tick_label(v, ystep) + "</text>\n";
   }
   s += "<text class=\"axis\" x=\"" + num(left - 4) + "\" y=\"" + num(top - 4) +
        "\" text-anchor=\"end\">mm</text>\n";
@@ -179,7 +192,8 @@ std::string skate_chart(const std::string& id, const QualityReport& q, const Ske
     const double cx = left + slot * (i + 0.5);
     const std::string foot = escape(skeleton.names[q.feet[a.foot].ankle]);
     s += "<g class=\"contact-bars\" data-foot=\"" + foot + "\">\n";
-    for (const auto& [cls, v, x] : {std::tuple{"source", a.skate, cx - bar}, std::tuple{"baked", b.skate, cx}}) {
+    for (const auto& [cls, v, x] :
+         {std::tuple{"source", a.skate, cx - bar}, std::tuple{"baked", b.skate, cx}}) {
       const double bh = v * 1000.0 / hi * h;
       s += std::string("<rect class=\"bar ") + cls + "\" x=\"" + num(x) + "\" y=\"" +
            num(top + h - bh) + "\" width=\"" + num(bar) + "\" height=\"" + num(bh) + "\"><title>" +
@@ -197,7 +211,8 @@ std::string skate_chart(const std::string& id, const QualityReport& q, const Ske
 bool planted(const QualityReport& q, int foot, int frame) {
   for (const DetectedContact& c : q.contacts) {
     if (c.foot != foot) continue;
-    if (c.last >= c.first ? (frame >= c.first && frame <= c.last) : (frame >= c.first || frame <= c.last))
+    if (c.last >= c.first ? (frame >= c.first && frame <= c.last)
+                          : (frame >= c.first || frame <= c.last))
       return true;
   }
   return false;
@@ -245,12 +260,13 @@ std::string filmstrip(const std::string& id, const HtmlClip& clip, const Skeleto
   }
   const double cell_w = plot_width / cells, cell_h = 190.0, margin = 12.0;
   const double model_size = std::max({top, width, 1e-3});
-  const double scale = std::min((cell_h - 2 * margin) / model_size, (cell_w - 4.0) / std::max(width * 1.2, 1e-3));
+  const double scale =
+      std::min((cell_h - 2 * margin) / model_size, (cell_w - 4.0) / std::max(width * 1.2, 1e-3));
   const double ground_y = cell_h - margin;
   std::string s = "<h3>Side view, source (grey) against baked</h3>\n<svg id=\"" + id +
                   "\" class=\"filmstrip\" width=\"" + num(plot_width) + "\" height=\"" +
-                  num(cell_h + 16) + "\" viewBox=\"0 0 " + num(plot_width) + " " + num(cell_h + 16) +
-                  "\" role=\"img\">\n";
+                  num(cell_h + 16) + "\" viewBox=\"0 0 " + num(plot_width) + " " +
+                  num(cell_h + 16) + "\" role=\"img\">\n";
   for (int i = 0; i < cells; ++i) {
     double centre = 0.0;
     for (const Vec3& p : source[i]) centre += axis.dot(p);
@@ -259,17 +275,20 @@ std::string filmstrip(const std::string& id, const HtmlClip& clip, const Skeleto
     s += "<g class=\"cell\" data-frame=\"" + std::to_string(picked[i]) + "\">\n";
     s += "<line class=\"ground\" x1=\"" + num(cell_w * i + 2) + "\" y1=\"" + num(ground_y) +
          "\" x2=\"" + num(cell_w * (i + 1) - 2) + "\" y2=\"" + num(ground_y) + "\"/>\n";
-    for (const auto& [cls, pose] : {std::pair{"source", &source[i]}, std::pair{"baked", &baked[i]}}) {
+    for (const auto& [cls, pose] :
+         {std::pair{"source", &source[i]}, std::pair{"baked", &baked[i]}}) {
       auto x = [&](const Vec3& p) { return cx + (axis.dot(p) - centre) * scale; };
-      auto y = [&](const Vec3& p) { return ground_y - (up.dot(p) - q.source_ground.height) * scale; };
+      auto y = [&](const Vec3& p) {
+        return ground_y - (up.dot(p) - q.source_ground.height) * scale;
+      };
       s += std::string("<path class=\"stick ") + cls + "\" d=\"";
       bool any = false;
       for (int j = 0; j < joints; ++j) {
         const int parent = skeleton.parents[j];
         // A bone from a skeleton root (the root on the ground under the hips) is not a limb.
         if (parent < 0 || skeleton.parents[parent] < 0) continue;
-        s += std::string(any ? " " : "") + "M" + num(x((*pose)[parent])) + " " + num(y((*pose)[parent])) +
-             "L" + num(x((*pose)[j])) + " " + num(y((*pose)[j]));
+        s += std::string(any ? " " : "") + "M" + num(x((*pose)[parent])) + " " +
+             num(y((*pose)[parent])) + "L" + num(x((*pose)[j])) + " " + num(y((*pose)[j]));
         any = true;
       }
       s += "\"/>\n";
@@ -287,7 +306,8 @@ std::string filmstrip(const std::string& id, const HtmlClip& clip, const Skeleto
 }
 
 std::string metrics_table(const QualityReport& q, const Skeleton& skeleton) {
-  std::string s = "<table class=\"metrics\"><tr><th>metric</th><th>source</th><th>baked</th></tr>\n";
+  std::string s =
+      "<table class=\"metrics\"><tr><th>metric</th><th>source</th><th>baked</th></tr>\n";
   for (const MetricInfo& m : metric_list()) {
     const double a = *metric_value(q.source, m.name), b = *metric_value(q.baked, m.name);
     const std::string units = m.units;
@@ -299,7 +319,8 @@ std::string metrics_table(const QualityReport& q, const Skeleton& skeleton) {
       if (std::string(m.name) == "max_bone_length_change") return fmt("%.3f %%", v * 100.0);
       return fmt("%.3f", v);
     };
-    s += "<tr><td>" + escape(m.label) + "</td><td>" + show(a) + "</td><td>" + show(b) + "</td></tr>\n";
+    s += "<tr><td>" + escape(m.label) + "</td><td>" + show(a) + "</td><td>" + show(b) +
+         "</td></tr>\n";
   }
   s += "</table>\n";
   std::string feet;
@@ -335,11 +356,12 @@ polyline.baked, .stick.baked { stroke: #c0392b; }
 
 std::string html_report(const std::string& title, const Skeleton& skeleton,
                         std::span<const HtmlClip> clips) {
-  std::string s = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" +
-                  escape(title) + "</title>\n" + style + "</head>\n<body>\n<h1>" + escape(title) +
-                  "</h1>\n<p class=\"legend\"><span style=\"color:#999\">&#9472; &#9472; source</span>"
-                  "<span style=\"color:#c0392b\">&#9472;&#9472; baked</span>"
-                  "<span style=\"background:#cde6c7\">&#160;contact&#160;</span></p>\n";
+  std::string s =
+      "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" +
+      escape(title) + "</title>\n" + style + "</head>\n<body>\n<h1>" + escape(title) +
+      "</h1>\n<p class=\"legend\"><span style=\"color:#999\">&#9472; &#9472; source</span>"
+      "<span style=\"color:#c0392b\">&#9472;&#9472; baked</span>"
+      "<span style=\"background:#cde6c7\">&#160;contact&#160;</span></p>\n";
   for (std::size_t i = 0; i < clips.size(); ++i) {
     const HtmlClip& c = clips[i];
     const QualityReport& q = *c.quality;
@@ -355,12 +377,14 @@ std::string html_report(const std::string& title, const Skeleton& skeleton,
         if (d.foot == int(k))
           for (const auto& r : ranges(d.first, d.last, frames)) contacts.push_back(r);
       const std::string name = skeleton.names[q.feet[k].ankle];
-      height.push_back(Series{name, &q.series[k].source_height, &q.series[k].baked_height, contacts});
+      height.push_back(
+          Series{name, &q.series[k].source_height, &q.series[k].baked_height, contacts});
       speed.push_back(Series{name, &q.series[k].source_speed, &q.series[k].baked_speed, contacts});
     }
-    s += line_plot("foot-height" + suffix, "Foot height above the ground", "cm", 100.0, c.times, height);
-    s += line_plot("foot-speed" + suffix, "Foot horizontal speed in the ground frame", "m/s", 1.0, c.times,
-                   speed);
+    s += line_plot("foot-height" + suffix, "Foot height above the ground", "cm", 100.0, c.times,
+                   height);
+    s += line_plot("foot-speed" + suffix, "Foot horizontal speed in the ground frame", "m/s", 1.0,
+                   c.times, speed);
     s += skate_chart("skate-per-contact" + suffix, q, skeleton);
     s += filmstrip("filmstrip" + suffix, c, skeleton);
     s += "</section>\n";

@@ -133,9 +133,13 @@ std::vector<float> ground_speeds(std::span<const Vec3> p, std::span<const float>
   return out;
 }
 
-std::string joint_name(const Skeleton& s, int j) { return j >= 0 ? s.names[j] : std::string(); }
+std::string joint_name(const Skeleton& s, int j) {
+  return j >= 0 ? s.names[j] : std::string();
+}
 
-ojson vec3_json(const Vec3& v) { return ojson::array({v.x(), v.y(), v.z()}); }
+ojson vec3_json(const Vec3& v) {
+  return ojson::array({v.x(), v.y(), v.z()});
+}
 
 ojson metrics_json(const MotionMetrics& m, const Skeleton& s) {
   ojson j = ojson::object();
@@ -189,7 +193,8 @@ Result<std::vector<ReportFoot>> parse_feet(std::string_view text, const Skeleton
     const std::string_view item = text.substr(start, end - start);
     const std::size_t colon = item.find(':');
     const std::string ankle(item.substr(0, colon));
-    const std::string toe(colon == std::string_view::npos ? std::string_view() : item.substr(colon + 1));
+    const std::string toe(colon == std::string_view::npos ? std::string_view()
+                                                          : item.substr(colon + 1));
     if (ankle.empty() || (colon != std::string_view::npos && toe.empty()))
       return Error{what + ": \"" + std::string(item) + "\": expected ANKLE or ANKLE:TOE"};
     ReportFoot foot;
@@ -206,7 +211,9 @@ Result<std::vector<ReportFoot>> parse_feet(std::string_view text, const Skeleton
   return feet;
 }
 
-std::span<const MetricInfo> metric_list() { return metrics_table; }
+std::span<const MetricInfo> metric_list() {
+  return metrics_table;
+}
 
 float max_contact_skate(const MotionMetrics& m) {
   float worst = 0.0f;
@@ -289,14 +296,16 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
   r.ground_from = plant ? plant_name + " ground plane" : "the plane y = 0";
   if (plant) {
     if (const NodeField* f = field_of(*plant, "ground"); f && f->literal == "\"heightfield\"")
-      r.ground_from = plant_name + " heightfield: measured against the plane of ground_height instead";
+      r.ground_from =
+          plant_name + " heightfield: measured against the plane of ground_height instead";
     if (const NodeField* f = field_of(*plant, "ground_height"); f && !f->link) {
       const auto v = nlohmann::json::parse(f->literal, nullptr, false);
       if (v.is_number()) ground.height = v.get<float>();
     }
     if (const NodeField* f = field_of(*plant, "ground_normal"); f && !f->link) {
       const auto v = nlohmann::json::parse(f->literal, nullptr, false);
-      if (v.is_array() && v.size() == 3 && v[0].is_number() && v[1].is_number() && v[2].is_number()) {
+      if (v.is_array() && v.size() == 3 && v[0].is_number() && v[1].is_number() &&
+          v[2].is_number()) {
         const Vec3 n(v[0].get<float>(), v[1].get<float>(), v[2].get<float>());
         if (n.norm() > 1e-6f) ground.normal = n.normalized();
       }
@@ -320,14 +329,17 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
   // Ground velocity per clip.
   r.source_ground = ground;
   r.baked_ground = ground;
-  const OutputTrace* source_velocity = plant ? trace_of(in, plant_index, "ground_velocity") : nullptr;
-  const OutputTrace* baked_velocity = plant ? trace_of(in, plant_index, "output_velocity") : nullptr;
-  if (source_velocity && baked_velocity && source_velocity->width == 3 && baked_velocity->width == 3) {
+  const OutputTrace* source_velocity =
+      plant ? trace_of(in, plant_index, "ground_velocity") : nullptr;
+  const OutputTrace* baked_velocity =
+      plant ? trace_of(in, plant_index, "output_velocity") : nullptr;
+  if (source_velocity && baked_velocity && source_velocity->width == 3 &&
+      baked_velocity->width == 3) {
     // Constant over the clip by the node's contract: frame 0 stands for all.
-    r.source_ground.velocity = Vec3(source_velocity->values[0], source_velocity->values[1],
-                                    source_velocity->values[2]);
-    r.baked_ground.velocity = Vec3(baked_velocity->values[0], baked_velocity->values[1],
-                                   baked_velocity->values[2]);
+    r.source_ground.velocity =
+        Vec3(source_velocity->values[0], source_velocity->values[1], source_velocity->values[2]);
+    r.baked_ground.velocity =
+        Vec3(baked_velocity->values[0], baked_velocity->values[1], baked_velocity->values[2]);
     r.velocity_from = plant_name + " ground_velocity / output_velocity";
   } else if (feet_count > 0) {
     detect.frames = in.source_frames;
@@ -378,9 +390,10 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
       target.point = BonePoint{r.feet[k].ankle, Vec3::Zero()};
       const float nan = std::numeric_limits<float>::quiet_NaN();
       for (int f = 0; f < frames; ++f)
-        target.positions.push_back(contact_traces[k]->values[f] >= 0.5f
-                                       ? Vec3(t->values[3 * f], t->values[3 * f + 1], t->values[3 * f + 2])
-                                       : Vec3(nan, nan, nan));
+        target.positions.push_back(
+            contact_traces[k]->values[f] >= 0.5f
+                ? Vec3(t->values[3 * f], t->values[3 * f + 1], t->values[3 * f + 2])
+                : Vec3(nan, nan, nan));
       targets.push_back(std::move(target));
     }
   }
@@ -453,7 +466,8 @@ Result<MeasuredBake> measure_bake(const Clip& source, const CompiledGraph& graph
   SamplingCache cache;
   cache.reset(source);
   for (std::size_t f = 0; f < times.size(); ++f)
-    sample(source, skeleton, times[f], cache, std::span(out.source_frames).subspan(f * joints, joints));
+    sample(source, skeleton, times[f], cache,
+           std::span(out.source_frames).subspan(f * joints, joints));
   QualityInput in;
   in.skeleton = &skeleton;
   in.graph_file = file;
@@ -517,15 +531,16 @@ std::string quality_table(const QualityReport& r, const Skeleton& s) {
   std::string out = "  feet " + (feet.empty() ? std::string("none") : feet) + " (" + r.feet_from +
                     "); " + std::to_string(r.contacts.size()) + " contacts (" + r.contacts_from +
                     "); ground speed " + format("%.3f", r.source_ground.velocity.norm()) +
-                    " m/s source, " + format("%.3f", r.baked_ground.velocity.norm()) + " m/s baked\n";
+                    " m/s source, " + format("%.3f", r.baked_ground.velocity.norm()) +
+                    " m/s baked\n";
   char line[160];
   std::snprintf(line, sizeof line, "  %-30s %16s %16s\n", "metric", "source", "baked");
   out += line;
   for (const MetricInfo& m : metric_list()) {
     const std::string name = m.name;
     // Target error only means something where a node sets targets; deviation is 0 for the source.
-    if ((name == "max_target_error" || name == "mean_target_error") && r.source.max_target_error == 0 &&
-        r.baked.max_target_error == 0)
+    if ((name == "max_target_error" || name == "mean_target_error") &&
+        r.source.max_target_error == 0 && r.baked.max_target_error == 0)
       continue;
     if (name == "contacts" || name == "mean_target_error") continue;
     std::snprintf(line, sizeof line, "  %-30s %16s %16s\n", m.label,

@@ -41,8 +41,8 @@ struct QualityInput {
   std::span<const float> times;           // the baked frame times
   std::span<const Transform> source_frames;  // the source sampled at `times`, frame-major
   std::span<const Transform> baked_frames;   // the baked clip, frame-major
-  std::vector<ReportFoot> feet;           // given feet (--feet); empty: FootPlant, else guessed
-  std::string feet_label = "--feet";      // where given feet come from, for the report
+  std::vector<ReportFoot> feet;              // given feet (--feet); empty: FootPlant, else guessed
+  std::string feet_label = "--feet";         // where given feet come from, for the report
 };
 
 // A foot's contact point per frame, for plots: height above the ground and horizontal speed in
