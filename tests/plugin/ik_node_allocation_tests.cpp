@@ -20,7 +20,7 @@ std::atomic<long>& allocations = ikg::test::allocation_count();
 namespace ikg {
 namespace {
 
-TEST_CASE("TwoBoneIK, FABRIK, CCDIK, FullBodyIK and Ground frames allocate nothing", "[plugin][ik_node_allocation]") {
+TEST_CASE("TwoBoneIK, FABRIK, CCDIK, FullBodyIK, Ground, FootContacts and FootPlant frames allocate nothing", "[plugin][ik_node_allocation]") {
   // The Ground node samples a heightfield read at compile; CCDIK's target is the point on it.
   test::TempDir dir("ikg-alloc");
   Heightfield field{.width = 3, .height = 3, .heights = {0, 0.1f, 0, 0.2f, 0.3f, 0.1f, 0, 0.05f, 0},
@@ -52,7 +52,12 @@ TEST_CASE("TwoBoneIK, FABRIK, CCDIK, FullBodyIK and Ground frames allocate nothi
                "support": [{"bone": "foot_l"}, {"bone": "foot_r"}],
                "joints": [{"bone": "shin_l", "dof": "hinge", "min": [0, 0, 0], "max": [2.5, 0, 0]},
                           {"bone": "thigh_l", "dof": "universal", "axis": [1, 0, 0], "axis2": [0, 0, 1]}]},
-      "out": {"type": "OutputPose", "pose": "@body"}}})",
+      "contacts": {"type": "FootContacts", "foot": "foot_l", "max_speed": 5},
+      "plant": {"type": "FootPlant", "pose": "@body", "feet": [{"bone": "foot_l"}, {"bone": "foot_r"}],
+                "max_speed": 5, "align_weight": "@contacts.weight", "output": "root_motion",
+                "ground": "heightfield", "ground_heightfield": ")" +
+                                                      (dir / "ground.exr").generic_string() + R"("},
+      "out": {"type": "OutputPose", "pose": "@plant"}}})",
                                                   skeleton, clips, registry);
   GraphInstance instance(graph);
   Pose out(skeleton);
@@ -69,7 +74,7 @@ TEST_CASE("TwoBoneIK, FABRIK, CCDIK, FullBodyIK and Ground frames allocate nothi
   }
   armed = false;
   CHECK(allocations.load() == 0);
-  for (const char* id : {"leg_l", "leg_r", "ground", "leg_r2", "body"})
+  for (const char* id : {"leg_l", "leg_r", "ground", "leg_r2", "body", "contacts", "plant"})
     CHECK(instance.diagnostics()[graph->find_node(id)].frames_evaluated == 31);
 
   // The counter counts (so the check above can fail).
