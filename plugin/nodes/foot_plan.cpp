@@ -107,7 +107,6 @@ Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span
   };
 
   plan.contacts.assign(feet.size(), {});
-  std::vector<PlannedContact> raw;
   for (const DetectedContact& c : detected)
     plan.contacts[idx(c.foot)].push_back(
         PlannedContact{times[idx(c.first)], times[idx(c.last)], 0.0f, 0.0f, Vec3::Zero()});

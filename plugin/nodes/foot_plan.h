@@ -76,6 +76,13 @@ struct FootAtTime {
 Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span<const int> feet,
                            std::span<const GivenContact> given, const FootPlanSettings& settings);
 
+// A contact's planted position in the source's model space at `contact_time` (FootAtTime's): the
+// ground frame carried along by the ground's travel since the clip's first frame.
+inline Vec3 planted_in_model(const FootPlan& plan, const PlannedContact& contact,
+                             float contact_time) {
+  return contact.ground_position + plan.velocity * (contact_time - plan.start_time);
+}
+
 // Allocation-free lookup for frame time t.
 FootAtTime foot_at(const FootPlan& plan, int foot, float t) noexcept;
 

@@ -39,9 +39,7 @@ struct FootPlantState final : NodeState {
   std::vector<Vec3> previous_bend;
   std::vector<std::uint8_t> has_previous_bend;
   std::vector<Vec3> target;
-  std::vector<Quat> target_rotation;
   std::vector<float> weight;
-  std::vector<float> lift;  // ground offset of each foot (terrain minus source ground), metres
   std::vector<std::uint8_t> planted;
   std::vector<Vec3> normal;
 };
@@ -210,9 +208,7 @@ class FootPlantNode final : public SkeletalControl {
     s->previous_bend.assign(n, Vec3::Zero());
     s->has_previous_bend.assign(n, 0);
     s->target.assign(n, Vec3::Zero());
-    s->target_rotation.assign(n, Quat::Identity());
     s->weight.assign(n, 0.0f);
-    s->lift.assign(n, 0.0f);
     s->planted.assign(n, 0);
     s->normal.assign(n, Vec3::UnitY());
     s->job.tip_rotation = TipRotation::match_target;
@@ -335,7 +331,7 @@ class FootPlantNode final : public SkeletalControl {
         const PlannedContact& c = contacts[static_cast<std::size_t>(at.contact)];
         // Ground frame -> model space: the ground's travel up to this moment of the contact
         // (continuous over the seam of a loop), less the root's travel.
-        Vec3 planted = c.ground_position + v * (at.contact_time - plan_.start_time) + travel;
+        Vec3 planted = planted_in_model(plan_, c, at.contact_time) + travel;
         const float ground_here = ground_.height_at(c.ground_position.x(), c.ground_position.z());
         const float above = (hold_height_ ? c.ground_position.y() : source.y()) - source_ground_;
         planted.y() = ground_here + above;
@@ -346,7 +342,6 @@ class FootPlantNode final : public SkeletalControl {
       }
       s.target[k] = target;
       s.weight[k] = at.weight;
-      s.lift[k] = lift;
       s.planted[k] = at.planted ? 1 : 0;
       s.normal[k] = normal;
       planted_count += at.planted ? 1 : 0;
@@ -587,7 +582,7 @@ class FootContactsNode final : public Node {
     if (c >= 0) {
       const PlannedContact& pc = contacts[static_cast<std::size_t>(c)];
       const float time = at.contact >= 0 ? at.contact_time : pc.start;
-      planted = pc.ground_position + plan_.velocity * (time - plan_.start_time);
+      planted = planted_in_model(plan_, pc, time);
     }
     ctx.set(contact_, at.planted);
     ctx.set(weight_, at.weight);
