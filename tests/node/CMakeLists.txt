@@ -34,10 +34,30 @@ function(ikg_roundtrip_tests name file)
   endforeach()
 endfunction()
 
+# Foot-planted bakes (issue 6's acceptance: "output valid per the Khronos validator"). The bake is
+# a FIXTURES_SETUP test writing into the build tree; the validation requires it (and node_modules),
+# so a failed bake fails the validation instead of validating a stale file.
+set(baked_dir "${CMAKE_CURRENT_BINARY_DIR}/baked")
+file(MAKE_DIRECTORY "${baked_dir}")
+set(sample_graphs "${PROJECT_BINARY_DIR}/samples/graphs")
+function(ikg_bake_validate_test name graph input output)
+  add_test(NAME node.bake.${name}
+           COMMAND ikgraph bake ${sample_graphs}/${graph} --input ${input} --output ${baked_dir}/${output} ${ARGN})
+  set_tests_properties(node.bake.${name} PROPERTIES FIXTURES_SETUP baked.${name} LABELS node TIMEOUT 300)
+  ikg_node_test(node.validate.${name} validate.mjs ${baked_dir}/${output})
+  set_tests_properties(node.validate.${name} PROPERTIES FIXTURES_REQUIRED "node_modules;baked.${name}")
+endfunction()
+
 # The bundled sample character, built by the samples/ target.
 ikg_node_test(node.validate.walker validate.mjs ${walker})
 ikg_pose_test(walker ${walker} --clip 0)
 ikg_roundtrip_tests(walker ${walker})
+ikg_bake_validate_test(walker_foot_plant.glb walker_foot_plant.json ${walker} walker_foot_plant.glb)
+ikg_bake_validate_test(walker_foot_plant.gltf walker_foot_plant.json ${walker} walker_foot_plant.gltf)
+ikg_bake_validate_test(walker_foot_plant_full_body walker_foot_plant_full_body.json ${walker}
+                       walker_foot_plant_full_body.glb)
+ikg_bake_validate_test(walker_terrain_slope walker_terrain_slope.json ${walker} walker_terrain_slope.glb)
+ikg_bake_validate_test(walker_terrain_steps walker_terrain_steps.json ${walker} walker_terrain_steps.glb)
 
 if(NOT EXISTS "${IKG_ASSETS_DIR}/CesiumMan/CesiumMan.glb")
   add_test(NAME node.assets
@@ -62,6 +82,14 @@ endforeach()
 foreach(skin 0 41 83)
   ikg_pose_test(RecursiveSkeletons.skin${skin} ${a}/RecursiveSkeletons/RecursiveSkeletons.glb --skin ${skin} --clip 0)
 endforeach()
+
+ikg_bake_validate_test(cesiumman_foot_plant cesiumman_foot_plant.json ${a}/CesiumMan/CesiumMan.glb
+                       cesiumman_foot_plant.glb)
+ikg_bake_validate_test(cesiumman_foot_plant_root_motion cesiumman_foot_plant_root_motion.json
+                       ${a}/CesiumMan/CesiumMan.glb cesiumman_foot_plant_root_motion.gltf)
+ikg_bake_validate_test(fox_foot_plant fox_foot_plant.json ${a}/Fox/Fox.glb fox_foot_plant.glb --clip Walk)
+ikg_bake_validate_test(fox_foot_plant_root_motion fox_foot_plant_root_motion.json ${a}/Fox/Fox.glb
+                       fox_foot_plant_root_motion.glb --clip Walk)
 
 ikg_roundtrip_tests(CesiumMan ${a}/CesiumMan/CesiumMan.glb)
 ikg_roundtrip_tests(Fox ${a}/Fox/Fox.glb)
