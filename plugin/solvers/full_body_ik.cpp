@@ -1,5 +1,6 @@
 #include "ikg/ik/full_body_ik.h"
 
+#include <cstddef>
 #include <random>
 
 #include "full_body_ik_kernel.h"
@@ -171,24 +172,37 @@ IkStatus FullBodyIK::validate() const {
 
 namespace {
 
-// In-place Cholesky of the leading m x m block of k (row-major; lower triangle used) and solve of
-// k x = rhs. Returns false when the matrix is not positive definite (the step is then rejected).
-template <class Mat, class Vec>
-bool cholesky_solve(Mat& k, int m, Vec& x) {
+// In-place Cholesky of the m x m symmetric matrix whose lower triangle is stored column-major at
+// a (element (i, j), i >= j, at a[j * ld + i]), then the solve of a x = x. Right-looking: each
+// column's update of the trailing columns is a run of independent axpys along contiguous memory,
+// which keeps the small systems (12-20 rows) from waiting on dot-product chains. Returns false
+// when the matrix is not positive definite (the step is then rejected).
+bool cholesky_solve(float* a, int ld, int m, float* x) {
   for (int j = 0; j < m; ++j) {
-    const auto lj = k.row(j).head(j);
-    const float d2 = k(j, j) - lj.squaredNorm();
+    float* cj = a + static_cast<std::ptrdiff_t>(j) * ld;
+    const float d2 = cj[j];
     if (!(d2 > 0.0f)) return false;
     const float d = std::sqrt(d2);
-    k(j, j) = d;
     const float inv = 1.0f / d;
-    for (int i = j + 1; i < m; ++i) k(i, j) = (k(i, j) - k.row(i).head(j).dot(lj)) * inv;
+    cj[j] = inv;  // the reciprocal of the diagonal, for the two triangular solves
+    for (int i = j + 1; i < m; ++i) cj[i] *= inv;
+    for (int c = j + 1; c < m; ++c) {
+      float* cc = a + static_cast<std::ptrdiff_t>(c) * ld;
+      const float l = cj[c];
+      for (int i = c; i < m; ++i) cc[i] -= l * cj[i];
+    }
   }
-  for (int i = 0; i < m; ++i) x[i] = (x[i] - k.row(i).head(i).dot(x.head(i).transpose())) / k(i, i);
-  for (int i = m - 1; i >= 0; --i) {
+  for (int j = 0; j < m; ++j) {  // L z = x, column by column
+    const float* cj = a + static_cast<std::ptrdiff_t>(j) * ld;
+    const float z = x[j] * cj[j];
+    x[j] = z;
+    for (int i = j + 1; i < m; ++i) x[i] -= cj[i] * z;
+  }
+  for (int i = m - 1; i >= 0; --i) {  // L^T x = z
+    const float* ci = a + static_cast<std::ptrdiff_t>(i) * ld;
     float s = x[i];
-    for (int p = i + 1; p < m; ++p) s -= k(p, i) * x[p];
-    x[i] = s / k(i, i);
+    for (int p = i + 1; p < m; ++p) s -= ci[p] * x[p];
+    x[i] = s * ci[i];
   }
   return true;
 }
@@ -225,11 +239,29 @@ struct Solve {
     }
   }
 
+  // Calls f(lo, n) for each column span of row block bl.
+  template <class F>
+  void each_span(int bl, F&& f) const {
+    const int* sp = k.spans_of(bl);
+    for (int s = 0; s < k.blk_spans[bl]; ++s) f(sp[2 * s], sp[2 * s + 1] - sp[2 * s]);
+  }
+
+  // Row i of J times v over the spans of i's block bl.
+  float row_dot(const Kernel::MatR& m, int bl, int i, const Eigen::VectorXf& v) const {
+    float sum = 0.0f;
+    each_span(bl, [&](int lo, int n) { sum += m.row(i).segment(lo, n).dot(v.segment(lo, n).transpose()); });
+    return sum;
+  }
+
   // Half gradient b = J^T r + D (q - c), and the DOFs frozen at a limit.
   void gradient() {
     auto b = k.b.head(dofs);
     b = k.D.head(dofs).cwiseProduct(k.q.head(dofs) - k.c.head(dofs));
-    for (int i = 0; i < rows; ++i) b += k.r[i] * k.J.row(i).head(dofs).transpose();
+    for (int bl = 0; bl < k.blocks; ++bl)
+      for (int i = k.blk_row[bl]; i < k.blk_row[bl] + k.blk_rows[bl]; ++i) {
+        const float ri = k.r[i];
+        each_span(bl, [&](int lo, int n) { k.b.segment(lo, n) += ri * k.J.row(i).segment(lo, n).transpose(); });
+      }
     for (int d = 0; d < dofs; ++d) {
       const float g = b[d];
       k.frozen[d] = (k.q[d] <= k.lo[d] && g > 0.0f) || (k.q[d] >= k.hi[d] && g < 0.0f);
@@ -239,24 +271,55 @@ struct Solve {
   // The damped step: (J^T J + D + lambda I) dq = -b over the free DOFs. False if singular.
   bool step(float lambda) {
     for (int d = 0; d < dofs; ++d) k.ainv[d] = k.frozen[d] ? 0.0f : 1.0f / (k.D[d] + lambda);
+    float* kk = k.K.data();  // lower triangle, column-major (cholesky_solve)
+    const int ld = static_cast<int>(k.K.cols());
     if (rows <= dofs) {
-      // Short and fat: dq = -u + A^-1 J^T (I + J A^-1 J^T)^-1 J u, u = A^-1 b.
+      // Short and fat: dq = -u + A^-1 J^T (I + J A^-1 J^T)^-1 J u, u = A^-1 b. With
+      // Js = J A^-1: the system is I + Js J^T, J u = Js b and A^-1 J^T y = Js^T y.
       k.u.head(dofs) = k.ainv.head(dofs).cwiseProduct(k.b.head(dofs));
-      k.grad.head(dofs) = k.ainv.head(dofs).cwiseSqrt();  // scratch: A^-1/2
-      for (int i = 0; i < rows; ++i)
-        k.Js.row(i).head(dofs) = k.J.row(i).head(dofs).cwiseProduct(k.grad.head(dofs).transpose());
-      auto kk = k.K.topLeftCorner(rows, rows);
-      for (int i = 0; i < rows; ++i) {
-        const auto ri = k.Js.row(i).head(dofs);
-        for (int j = 0; j <= i; ++j) kk(i, j) = ri.dot(k.Js.row(j).head(dofs)) + (i == j ? 1.0f : 0.0f);
+      for (int bl = 0; bl < k.blocks; ++bl)
+        for (int i = k.blk_row[bl]; i < k.blk_row[bl] + k.blk_rows[bl]; ++i) {
+          each_span(bl, [&](int lo, int n) {
+            k.Js.row(i).segment(lo, n) = k.J.row(i).segment(lo, n).cwiseProduct(k.ainv.segment(lo, n).transpose());
+          });
+          k.y[i] = row_dot(k.Js, bl, i, k.b);
+        }
+      // Block pairs (a, b <= a): the dot products run over the columns both can move.
+      int seg[4 * Kernel::max_spans];
+      for (int ba = 0; ba < k.blocks; ++ba) {
+        const int* sa = k.spans_of(ba);
+        for (int bb = 0; bb <= ba; ++bb) {
+          const int* sb = k.spans_of(bb);
+          int ns = 0;
+          for (int x = 0, y = 0; x < k.blk_spans[ba] && y < k.blk_spans[bb];) {
+            const int lo = std::max(sa[2 * x], sb[2 * y]), hi = std::min(sa[2 * x + 1], sb[2 * y + 1]);
+            if (lo < hi) {
+              seg[2 * ns] = lo;
+              seg[2 * ns + 1] = hi - lo;
+              ++ns;
+            }
+            if (sa[2 * x + 1] < sb[2 * y + 1]) ++x; else ++y;
+          }
+          const int ra = k.blk_row[ba], rb = k.blk_row[bb];
+          for (int i = ra; i < ra + k.blk_rows[ba]; ++i) {
+            const int jend = ba == bb ? i + 1 : rb + k.blk_rows[bb];
+            for (int j = rb; j < jend; ++j) {
+              float sum = i == j ? 1.0f : 0.0f;
+              for (int t = 0; t < ns; ++t)
+                sum += k.Js.row(i).segment(seg[2 * t], seg[2 * t + 1]).dot(k.J.row(j).segment(seg[2 * t], seg[2 * t + 1]));
+              kk[static_cast<std::ptrdiff_t>(j) * ld + i] = sum;
+            }
+          }
+        }
       }
-      for (int i = 0; i < rows; ++i) k.y[i] = k.J.row(i).head(dofs).dot(k.u.head(dofs).transpose());
-      if (!cholesky_solve(k.K, rows, k.y)) return false;
+      if (!cholesky_solve(kk, ld, rows, k.y.data())) return false;
       auto dq = k.dq.head(dofs);
       dq = -k.u.head(dofs);
-      k.grad.head(dofs).setZero();  // scratch: J^T y
-      for (int i = 0; i < rows; ++i) k.grad.head(dofs) += k.y[i] * k.J.row(i).head(dofs).transpose();
-      dq += k.ainv.head(dofs).cwiseProduct(k.grad.head(dofs));
+      for (int bl = 0; bl < k.blocks; ++bl)
+        for (int i = k.blk_row[bl]; i < k.blk_row[bl] + k.blk_rows[bl]; ++i) {
+          const float yi = k.y[i];
+          each_span(bl, [&](int lo, int n) { k.dq.segment(lo, n) += yi * k.Js.row(i).segment(lo, n).transpose(); });
+        }
     } else {
       // Tall and thin: (J^T J + A) dq = -b directly.
       for (int i = 0; i < dofs; ++i) {
@@ -264,11 +327,11 @@ struct Solve {
           float v = k.J.col(i).head(rows).dot(k.J.col(j).head(rows));  // tall: few DOFs
           if (i == j) v += k.D[i] + lambda;
           if (k.frozen[i] || k.frozen[j]) v = i == j ? 1.0f : 0.0f;
-          k.K(i, j) = v;
+          kk[static_cast<std::ptrdiff_t>(j) * ld + i] = v;
         }
         k.dq[i] = k.frozen[i] ? 0.0f : -k.b[i];
       }
-      if (!cholesky_solve(k.K, dofs, k.dq)) return false;
+      if (!cholesky_solve(kk, ld, dofs, k.dq.data())) return false;
     }
     float largest = 0.0f;
     for (int d = 0; d < dofs; ++d) largest = std::max(largest, std::abs(k.dq[d]));
@@ -280,10 +343,11 @@ struct Solve {
   // The decrease of F the linear model predicts for dq: -2 b.dq - |J dq|^2 - sum D dq^2.
   float predicted_decrease() const {
     float jd = 0.0f;
-    for (int i = 0; i < rows; ++i) {
-      const float v = k.J.row(i).head(dofs).dot(k.dq.head(dofs).transpose());
-      jd += v * v;
-    }
+    for (int bl = 0; bl < k.blocks; ++bl)
+      for (int i = k.blk_row[bl]; i < k.blk_row[bl] + k.blk_rows[bl]; ++i) {
+        const float v = row_dot(k.J, bl, i, k.dq);
+        jd += v * v;
+      }
     const auto dq = k.dq.head(dofs);
     return -2.0f * k.b.head(dofs).dot(dq) - jd - k.D.head(dofs).dot(dq.cwiseProduct(dq));
   }

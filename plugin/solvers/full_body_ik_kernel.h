@@ -68,22 +68,62 @@ struct FbikMath {
     if (s < S(1e-4)) return v * (S(2) / q.w()) * (S(1) - s * s / (S(3) * q.w() * q.w()));
     return v * (S(2) * std::atan2(s, q.w()) / s);
   }
-  // Left Jacobian of SO(3): exp(t + d) ~ exp(J_l(t) d) exp(t).
-  // trig: |t| and the sine and cosine of |t| / 2, as exp() computed them.
-  static M3 left_jacobian(const V3& t, const V3& trig) {
-    const S a = trig[0];
-    const S a2 = a * a;
-    S b, c;
+  // exp of a ball's rotation vector t, with the coefficients of its left Jacobian (below),
+  // b = (1 - cos a) / a^2 and c = (a - sin a) / a^3, a = |t|. Float, a <= pi/2: series in a^2
+  // (no square root, no division; errors below 1e-8), since this runs for every ball joint in
+  // every forward kinematics pass. Elsewhere the closed forms, with series near 0.
+  static Q ball_exp(const V3& t, S& b, S& c) {
+    const S a2 = t.squaredNorm();
+    if constexpr (std::is_same_v<S, float>) {
+      if (a2 <= 2.4674f) {
+        const float h2 = 0.25f * a2;  // (a / 2)^2
+        const float sinc = 1.0f + h2 * (-1.0f / 6 + h2 * (1.0f / 120 + h2 * (-1.0f / 5040 + h2 * (1.0f / 362880))));
+        const float ch =
+            1.0f + h2 * (-0.5f + h2 * (1.0f / 24 + h2 * (-1.0f / 720 + h2 * (1.0f / 40320 - h2 / 3628800.0f))));
+        const float k = 0.5f * sinc;  // sin(a/2) / a
+        b = 2.0f * k * k;
+        c = 1.0f / 6 + a2 * (-1.0f / 120 + a2 * (1.0f / 5040 + a2 * (-1.0f / 362880 + a2 * (1.0f / 39916800 - a2 / 6227020800.0f))));
+        return Q(ch, k * t.x(), k * t.y(), k * t.z());
+      }
+    }
+    const S a = std::sqrt(a2);
+    S sh, ch;
+    sincos(a * S(0.5), sh, ch);
+    const S k = a < S(1e-3) ? S(0.5) - a2 / S(48) : sh / a;
     if (a < S(0.05)) {
       b = S(0.5) - a2 / S(24) + a2 * a2 / S(720);
       c = S(1) / S(6) - a2 / S(120) + a2 * a2 / S(5040);
     } else {
-      const S sh = trig[1], ch = trig[2];
       b = S(2) * sh * sh / a2;
       c = (a - S(2) * sh * ch) / (a2 * a);
     }
-    const M3 k = skew(t);
-    return M3::Identity() + b * k + c * (k * k);
+    if (a < S(1e-3)) ch = S(1) - a2 / S(8);
+    return Q(ch, k * t.x(), k * t.y(), k * t.z());
+  }
+  // Left Jacobian of SO(3), exp(t + d) ~ exp(J_l(t) d) exp(t), from ball_exp's b and c:
+  // J_l = I + b [t]x + c [t]x^2 = (1 - c a^2) I + b [t]x + c t t^T.
+  static M3 left_jacobian(const V3& t, S b, S c) {
+    const S diag = S(1) - c * t.squaredNorm();
+    const V3 ct = c * t;
+    const V3 bt = b * t;
+    M3 m;
+    m(0, 0) = diag + ct.x() * t.x();
+    m(1, 1) = diag + ct.y() * t.y();
+    m(2, 2) = diag + ct.z() * t.z();
+    const S xy = ct.x() * t.y(), xz = ct.x() * t.z(), yz = ct.y() * t.z();
+    m(0, 1) = xy - bt.z();
+    m(1, 0) = xy + bt.z();
+    m(0, 2) = xz + bt.y();
+    m(2, 0) = xz - bt.y();
+    m(1, 2) = yz - bt.x();
+    m(2, 1) = yz + bt.x();
+    return m;
+  }
+  // Rotation of v by unit q, inlined (v + 2w (u x v) + 2 u x (u x v), u = q.vec()).
+  static V3 rotate(const Q& q, const V3& v) {
+    const V3 u = q.vec();
+    const V3 t = S(2) * u.cross(v);
+    return v + q.w() * t + u.cross(t);
   }
   // Inverse of the left Jacobian: log(exp(d) exp(p)) ~ p + J_l^-1(p) d.
   static M3 left_jacobian_inverse(const V3& p) {
@@ -136,7 +176,9 @@ struct FbikKernel {
   std::vector<V3> root_translation;  // incoming translation of roots
   std::vector<Q> frame;              // root-space rotation
   std::vector<V3> pos;               // root-space position
-  std::vector<Eigen::Matrix<S, 3, 1>> trig;  // ball joints at the last fk(): |q|, sin, cos of |q|/2
+  std::vector<Q> gref;               // frame(parent) * Ref at the last fk() (solved joints)
+  std::vector<unsigned char> res_identity;  // Res is the identity (no reference): skipped in fk()
+  std::vector<S> jl_b, jl_c;         // ball joints at the last fk(): left Jacobian coefficients
   std::vector<S> seg_mass;           // balance mass point of the segment parent -> joint
   std::vector<int> owner;            // nearest solved joint at or above, or -1
   std::vector<S> own_mass;           // masses rigid with a solved joint's frame
@@ -181,6 +223,16 @@ struct FbikKernel {
   Q root_rotation;
   bool mirrored = false;
 
+  // --- row blocks of J (one per enabled constraint, then balance) ----------------------------
+  // Each block's columns that can be nonzero, as ascending [lo, hi) spans: a constraint moves
+  // with its bone's ancestors only, whose columns are a few runs in joint order (a hand's chain
+  // shares the spine with the other hand and the root with the feet). The small system, the
+  // gradient and the step visit these spans only.
+  static constexpr int max_spans = 8;
+  int blocks = 0;
+  std::vector<int> blk_row, blk_rows, blk_spans;  // first row, rows, span count
+  std::vector<int> span;                          // 2 * max_spans per block: lo, hi, lo, hi...
+
   // --- linear algebra ------------------------------------------------------------------------
   VecX r, r_trial, r_minus, b, u, ainv, dq, q_trial, q_best, y, grad, grad_fd;
   MatR J, Js, K;
@@ -210,7 +262,10 @@ struct FbikKernel {
     root_translation.assign(n, V3::Zero());
     frame.assign(n, Q::Identity());
     pos.assign(n, V3::Zero());
-    trig.assign(n, V3(S(0), S(0), S(1)));
+    gref.assign(n, Q::Identity());
+    res_identity.assign(n, 1);
+    jl_b.assign(n, S(0.5));
+    jl_c.assign(n, S(1) / S(6));
     seg_mass.assign(n, S(0));
     owner.assign(n, -1);
     own_mass.assign(n, S(0));
@@ -242,6 +297,11 @@ struct FbikKernel {
     J.setZero(cap_rows, cap_dofs);
     Js.setZero(cap_rows, cap_dofs);
     K.setZero(cap_rows, cap_rows);  // the rows x rows system, or DOFs x DOFs when DOFs < rows
+    const auto nb = static_cast<size_t>(cap_constraints + 1);
+    blk_row.assign(nb, 0);
+    blk_rows.assign(nb, 0);
+    blk_spans.assign(nb, 0);
+    span.assign(nb * 2 * max_spans, 0);
   }
 
   // ---------------------------------------------------------------------------------------------
@@ -287,27 +347,6 @@ struct FbikKernel {
     return ref[j] * dof_rotation(j, x.data() + d0) * res[j];
   }
 
-  // The same, keeping the ball's angle and half-angle sine and cosine for axes().
-  Q local_rotation_fk(int j, const VecX& x) {
-    const int d0 = dof_begin[j];
-    if (d0 < 0) return incoming[j];
-    const DofType t = static_cast<DofType>(type[j]);
-    Q e;
-    if (t == DofType::ball || t == DofType::free_root) {
-      const int r0 = t == DofType::free_root ? d0 + 3 : d0;
-      const V3 v(x[r0], x[r0 + 1], x[r0 + 2]);
-      const S a = v.norm();
-      S sh, ch;
-      Mth::sincos(a * S(0.5), sh, ch);
-      trig[j] = V3(a, sh, ch);
-      const S k = a < S(1e-3) ? S(0.5) - a * a / S(48) : sh / a;
-      e = Q(ch, k * v.x(), k * v.y(), k * v.z());
-    } else {
-      e = dof_rotation(j, x.data() + d0);
-    }
-    return ref[j] * e * res[j];
-  }
-
   // ---------------------------------------------------------------------------------------------
   // Setup from the job (the job passed validate()). Returns false when nothing is to be solved.
   void setup(const FullBodyIK& job) {
@@ -317,6 +356,7 @@ struct FbikKernel {
     origin = L4.topRightCorner<3, 1>().template cast<S>();
     Linv = L.inverse();
     mirrored = L.determinant() < S(0);
+    L_identity = L == M3::Identity();
     {
       M3 rr = L;
       rr.col(0).normalize();
@@ -327,13 +367,14 @@ struct FbikKernel {
     }
     const bool with_balance = job.balance.weight > 0.0f;
 
+    // Rotations and DOF settings are read below for the joints that need them only (the solved
+    // ones, and every joint for balance): most of a skeleton is not solved.
     for (int i = 0; i < n; ++i) {
       const LocalTransform& l = job.locals[i];
       const int p = job.parents[i];
       parent[i] = p;
       active[i] = 0;
       dof_begin[i] = -1;
-      incoming[i] = l.rotation.template cast<S>().normalized();
       const V3 t = l.translation.template cast<S>();
       const V3 s = l.scale.template cast<S>();
       if (p < 0) {
@@ -343,17 +384,6 @@ struct FbikKernel {
       } else {
         scale[i] = scale[p].cwiseProduct(s);
         offset[i] = scale[p].cwiseProduct(t);
-      }
-      if (job.joints.empty()) {
-        type[i] = static_cast<unsigned char>(DofType::ball);
-        axis0[i] = V3::UnitX();
-        axis1[i] = V3::UnitY();
-      } else {
-        const FullBodyJoint& jt = job.joints[i];
-        type[i] = static_cast<unsigned char>(jt.type);
-        axis0[i] = jt.axis0.template cast<S>().normalized();
-        axis1[i] = jt.axis1.template cast<S>();
-        axis1[i] = (axis1[i] - axis0[i] * axis0[i].dot(axis1[i])).normalized();
       }
     }
 
@@ -415,6 +445,24 @@ struct FbikKernel {
         ++sup_count;
         mark(s.bone);
       }
+    }
+    for (int i = 0; i < n; ++i) {
+      if (!active[i] && !with_balance) continue;
+      incoming[i] = job.locals[i].rotation.template cast<S>().normalized();
+      if (!active[i]) continue;
+      if (job.joints.empty()) {
+        type[i] = static_cast<unsigned char>(DofType::ball);
+        continue;
+      }
+      const FullBodyJoint& jt = job.joints[i];
+      type[i] = static_cast<unsigned char>(jt.type);
+      if (jt.type == DofType::hinge || jt.type == DofType::universal) {
+        axis0[i] = jt.axis0.template cast<S>().normalized();
+        axis1[i] = jt.axis1.template cast<S>();
+        axis1[i] = (axis1[i] - axis0[i] * axis0[i].dot(axis1[i])).normalized();
+      }
+    }
+    if (with_balance) {
       balance_row = rows;
       rows += 2;
       balance_sqrtw = std::sqrt(static_cast<S>(job.balance.weight));
@@ -423,52 +471,64 @@ struct FbikKernel {
       V3 t2 = up.cross(t1);
       ground.row(0) = t1.transpose() * L;
       ground.row(1) = t2.transpose() * L;
-      // Segment masses.
+      // Segment masses. Joints that are not solved keep their incoming rotation, so every mass
+      // point is rigid with its nearest solved joint at or above the segment's parent (the segment
+      // p -> i moves with p's frame): fold the masses into one point per solved joint, in its
+      // frame, from the incoming pose. FK and the balance terms then visit the solved joints only.
+      // Here pos and frame hold each joint's placement relative to its owner (root space when it
+      // has none); fk() overwrites them.
       total_mass = S(0);
-      for (int i = 0; i < n; ++i) {
-        S m;
-        const float given = job.joints.empty() ? -1.0f : job.joints[i].mass;
-        if (given >= 0.0f) {
-          m = static_cast<S>(given);
-        } else if (parent[i] < 0) {
-          m = S(0);
-        } else {
-          const BodyPart part = job.joints.empty() ? BodyPart::other : job.joints[i].body_part;
-          m = static_cast<S>(default_mass_per_metre(part)) * (L * offset[i]).norm();
-        }
-        seg_mass[i] = m;
-        total_mass += m;
-      }
-      if (!(total_mass > S(0))) total_mass = S(1);
-      // Joints that are not solved keep their incoming rotation, so every mass point is rigid with
-      // its nearest solved joint (the segment p -> i moves with p's frame): fold the masses into
-      // one point per solved joint, in its frame, from the incoming pose. FK and the balance terms
-      // then visit the solved joints only.
       fixed_com.setZero();
       for (int i = 0; i < n; ++i) {
-        const int p = parent[i];
-        pos[i] = p < 0 ? root_translation[i] : V3(pos[p] + frame[p] * offset[i]);
-        frame[i] = p < 0 ? incoming[i] : Q(frame[p] * incoming[i]);
-        owner[i] = active[i] ? i : (p < 0 ? -1 : owner[p]);
         own_mass[i] = S(0);
         own_point[i].setZero();
       }
       for (int i = 0; i < n; ++i) {
         const int p = parent[i];
-        const V3 x = p < 0 ? pos[i] : V3((pos[p] + pos[i]) * S(0.5));
-        const int o = p < 0 ? owner[i] : owner[p];
-        if (o < 0) {
-          fixed_com += seg_mass[i] * x;
+        S m;
+        const float given = job.joints.empty() ? -1.0f : job.joints[i].mass;
+        if (given >= 0.0f) {
+          m = static_cast<S>(given);
+        } else if (p < 0) {
+          m = S(0);
         } else {
-          own_mass[o] += seg_mass[i];
-          own_point[o] += seg_mass[i] * (frame[o].conjugate() * (x - pos[o]));
+          const BodyPart part = job.joints.empty() ? BodyPart::other : job.joints[i].body_part;
+          m = static_cast<S>(default_mass_per_metre(part)) * (L_identity ? offset[i] : V3(L * offset[i])).norm();
+        }
+        seg_mass[i] = m;
+        total_mass += m;
+        V3 x;  // the segment's mass point, relative to owner o
+        int o;
+        if (p < 0) {
+          owner[i] = o = active[i] ? i : -1;
+          pos[i] = active[i] ? V3::Zero() : root_translation[i];
+          frame[i] = active[i] ? Q::Identity() : incoming[i];
+          x = pos[i];
+        } else {
+          o = owner[p];
+          const V3 d = Mth::rotate(frame[p], offset[i]);
+          x = pos[p] + S(0.5) * d;
+          if (active[i]) {
+            owner[i] = i;
+            pos[i].setZero();
+            frame[i] = Q::Identity();
+          } else {
+            owner[i] = o;
+            pos[i] = pos[p] + d;
+            frame[i] = frame[p] * incoming[i];
+          }
+        }
+        if (o < 0) {
+          fixed_com += m * x;
+        } else {
+          own_mass[o] += m;
+          own_point[o] += m * x;
         }
       }
+      if (!(total_mass > S(0))) total_mass = S(1);
       for (int i = 0; i < n; ++i)
         if (own_mass[i] > S(0)) own_point[i] /= own_mass[i];
     }
-
-    L_identity = L == M3::Identity();
 
     // FK list: the solved joints.
     eval_count = 0;
@@ -478,15 +538,16 @@ struct FbikKernel {
     // DOFs, coordinates of the incoming pose, limits, priors.
     dofs = 0;
     const bool has_prev = !job.previous.empty();
+    const FullBodyJoint default_joint{};
     for (int i = 0; i < n; ++i) {
       if (!active[i]) continue;
       const DofType t = static_cast<DofType>(type[i]);
       const int nd = dof_count(t);
       if (nd == 0) continue;
       dof_begin[i] = dofs;
-      const FullBodyJoint def{};
-      const FullBodyJoint& jt = job.joints.empty() ? def : job.joints[i];
+      const FullBodyJoint& jt = job.joints.empty() ? default_joint : job.joints[i];
       const bool with_ref = !job.joints.empty() && jt.has_reference;
+      res_identity[i] = !with_ref;
       ref[i] = with_ref ? Q(jt.reference.template cast<S>().normalized()) : incoming[i];
       S bar[6] = {S(0), S(0), S(0), S(0), S(0), S(0)};
       S* rot_bar = t == DofType::free_root ? bar + 3 : bar;
@@ -523,48 +584,108 @@ struct FbikKernel {
       }
       dofs += nd;
     }
+
+    // Row blocks and their column spans (every column with difference Jacobians: their rows are
+    // only checked, not assumed, to vanish elsewhere).
+    const bool full = job.settings.jacobian != JacobianMode::analytic;
+    blocks = 0;
+    auto add_block = [&](int row, int nrows, int bone) {
+      const int b = blocks++;
+      blk_row[b] = row;
+      blk_rows[b] = nrows;
+      int* sp = span.data() + 2 * max_spans * b;
+      int ns = 0;
+      bool overflow = full || bone < 0;
+      // Up the chain the columns come in descending order; runs of adjacent joints merge.
+      for (int a = bone; a >= 0 && !overflow; a = parent[a]) {
+        const int d0 = dof_begin[a];
+        if (d0 < 0) continue;
+        const int d1 = d0 + dof_count(static_cast<DofType>(type[a]));
+        if (ns > 0 && sp[2 * ns - 2] == d1) {
+          sp[2 * ns - 2] = d0;
+        } else if (ns < max_spans) {
+          sp[2 * ns] = d0;
+          sp[2 * ns + 1] = d1;
+          ++ns;
+        } else {
+          overflow = true;
+        }
+      }
+      if (overflow) {
+        sp[0] = 0;
+        sp[1] = dofs;
+        ns = dofs > 0 ? 1 : 0;
+      } else {
+        for (int x = 0; x < ns / 2; ++x) {
+          std::swap(sp[2 * x], sp[2 * (ns - 1 - x)]);
+          std::swap(sp[2 * x + 1], sp[2 * (ns - 1 - x) + 1]);
+        }
+      }
+      blk_spans[b] = ns;
+    };
+    for (int i = 0; i < nc; ++i) {
+      if (con_row[i] < 0) continue;
+      const FullBodyConstraint& con = job.constraints[i];
+      add_block(con_row[i], con.kind == ConstraintKind::perpendicular ? 1 : 3, con.bone);
+    }
+    if (balance_row >= 0) add_block(balance_row, 2, -1);
   }
 
+  // Column spans of block b.
+  const int* spans_of(int b) const { return span.data() + 2 * max_spans * b; }
+
   // ---------------------------------------------------------------------------------------------
-  // Forward kinematics at x (frames and positions of the eval list).
+  // Forward kinematics at x (frames and positions of the eval list), keeping G = frame(parent) *
+  // Ref and the balls' left Jacobian coefficients for axes().
   void fk(const VecX& x) {
     for (int e = 0; e < eval_count; ++e) {
       const int j = eval[e];
       const int p = parent[j];
-      const Q local = local_rotation_fk(j, x);
+      const int d0 = dof_begin[j];
+      if (d0 < 0) {
+        frame[j] = p < 0 ? incoming[j] : Q(frame[p] * incoming[j]);
+      } else {
+        const Q g = p < 0 ? ref[j] : Q(frame[p] * ref[j]);
+        gref[j] = g;
+        const DofType t = static_cast<DofType>(type[j]);
+        Q f;
+        if (t == DofType::ball || t == DofType::free_root) {
+          const int r0 = t == DofType::free_root ? d0 + 3 : d0;
+          f = g * Mth::ball_exp(V3(x[r0], x[r0 + 1], x[r0 + 2]), jl_b[j], jl_c[j]);
+        } else {
+          f = g * dof_rotation(j, x.data() + d0);
+        }
+        frame[j] = res_identity[j] ? f : Q(f * res[j]);
+      }
       if (p < 0) {
         V3 t = root_translation[j];
-        if (dof_begin[j] >= 0 && static_cast<DofType>(type[j]) == DofType::free_root)
-          t += V3(x[dof_begin[j]], x[dof_begin[j] + 1], x[dof_begin[j] + 2]);
+        if (d0 >= 0 && static_cast<DofType>(type[j]) == DofType::free_root) t += V3(x[d0], x[d0 + 1], x[d0 + 2]);
         pos[j] = t;
-        frame[j] = local;
       } else {
-        pos[j] = pos[p] + frame[p] * offset[j];
-        frame[j] = frame[p] * local;
+        pos[j] = pos[p] + Mth::rotate(frame[p], offset[j]);
       }
     }
   }
 
-  // Rotation axes (root space) of the solved DOFs at x, from the frames fk() left.
+  // Rotation axes (root space) of the solved DOFs at x, from what fk() left.
   void axes(const VecX& x) {
     for (int e = 0; e < eval_count; ++e) {
       const int j = eval[e];
       const int d0 = dof_begin[j];
       if (d0 < 0) continue;
-      const int p = parent[j];
-      const Q g = p < 0 ? ref[j] : Q(frame[p] * ref[j]);
+      const Q& g = gref[j];
       switch (static_cast<DofType>(type[j])) {
         case DofType::hinge:
-          omega[d0] = g * axis0[j];
+          omega[d0] = Mth::rotate(g, axis0[j]);
           break;
         case DofType::universal:
-          omega[d0] = g * axis0[j];
-          omega[d0 + 1] = g * (Mth::axis_angle(axis0[j], x[d0]) * axis1[j]);
+          omega[d0] = Mth::rotate(g, axis0[j]);
+          omega[d0 + 1] = Mth::rotate(g, Mth::rotate(Mth::axis_angle(axis0[j], x[d0]), axis1[j]));
           break;
         case DofType::ball:
         case DofType::free_root: {
           const int r0 = static_cast<DofType>(type[j]) == DofType::free_root ? d0 + 3 : d0;
-          const M3 m = g.toRotationMatrix() * Mth::left_jacobian(V3(x[r0], x[r0 + 1], x[r0 + 2]), trig[j]);
+          const M3 m = g.toRotationMatrix() * Mth::left_jacobian(V3(x[r0], x[r0 + 1], x[r0 + 2]), jl_b[j], jl_c[j]);
           omega[r0] = m.col(0);
           omega[r0 + 1] = m.col(1);
           omega[r0 + 2] = m.col(2);
