@@ -236,10 +236,16 @@ int write_input(const InputBake& in, std::span<BakedTask> baked_tasks,
     auto paths = exr_paths(o.exr, o.all_clips, source_names);
     if (!paths) return fail(paths.error());
     exrs = std::move(*paths);
-    for (const auto& p : exrs)
-      if (std::filesystem::equivalent(o.input, p, ec) || p == std::filesystem::path(o.output) ||
-          (!o.report.empty() && p == std::filesystem::path(o.report)))
+    for (const auto& p : exrs) {
+      bool clash = std::filesystem::equivalent(o.input, p, ec) ||
+                   p == std::filesystem::path(o.output) ||
+                   (!o.report.empty() && p == std::filesystem::path(o.report)) ||
+                   (!o.html.empty() && p == std::filesystem::path(o.html));
+      for (const auto& written : written_paths)
+        clash = clash || std::filesystem::equivalent(written, p, ec);
+      if (clash)
         return fail(Error{p.string() + ": the animation texture would overwrite another file of this bake"});
+    }
   }
 
   // All or nothing: on a failure, remove what this bake has written so far.
@@ -250,6 +256,8 @@ int write_input(const InputBake& in, std::span<BakedTask> baked_tasks,
   if (auto written = write_gltf(job.document, baked, o.output); !written)
     return fail(written.error());
   written_paths.emplace_back(o.output);
+  if (std::filesystem::path(o.output).extension() == ".gltf")  // and its buffer, beside it
+    written_paths.push_back(std::filesystem::path(o.output).replace_extension(".bin"));
   for (std::size_t i = 0; i < exrs.size(); ++i) {
     if (auto written = write_animation_texture(exrs[i], job.target_skeleton(), baked[i], baked_fps[i]);
         !written)
@@ -291,12 +299,17 @@ Result<std::vector<std::string>> plan_outputs(const BakeCommandOptions& o) {
                  " inputs need --output-dir DIR (each baked copy keeps its input's file name)"};
   if (!o.output_dir.empty() && !std::filesystem::is_directory(o.output_dir))
     return Error{"--output-dir: " + o.output_dir + " is not an existing folder"};
-  if (o.inputs.size() > 1 && !o.exr.empty())
-    return Error{"--exr: bake one input at a time to write animation textures"};
-  if (o.inputs.size() > 1 && !o.report.empty())
-    return Error{"--report: bake one input at a time to write a report"};
-  if (o.inputs.size() > 1 && !o.html.empty())
-    return Error{"--html: bake one input at a time to write a report page"};
+  if (!o.output_dir.empty())
+    for (const auto& [option, name] : {std::pair{"--report", &o.report},
+                                       std::pair{"--html", &o.html}, std::pair{"--exr", &o.exr}}) {
+      const std::filesystem::path p(*name);
+      if (!name->empty() &&
+          (p.has_parent_path() || p.filename() != p || *name == "." || *name == ".."))
+        return Error{std::string(option) + ": " + *name +
+                     ": with --output-dir give a file name, not a path (each baked output gets "
+                     "its own, DIR/STEM." +
+                     p.filename().string() + ")"};
+    }
   std::vector<std::string> outputs;
   std::map<std::filesystem::path, std::string> seen;  // output -> the input it comes from
   std::error_code ec;
@@ -318,20 +331,53 @@ Result<std::vector<std::string>> plan_outputs(const BakeCommandOptions& o) {
   return outputs;
 }
 
-// --report and --html name files of their own: not a folder, not another file of this bake.
-int check_report_paths(const BakeCommandOptions& o, const std::vector<std::string>& outputs) {
-  std::error_code ec;
-  for (const auto& [option, path] : {std::pair{"--report", &o.report}, std::pair{"--html", &o.html}}) {
-    if (path->empty()) continue;
-    const std::filesystem::path p(*path);
-    if (p.filename().empty() || std::filesystem::is_directory(p))
-      return fail(Error{std::string(option) + ": " + *path + " is not a file name"});
-    bool clash = p == std::filesystem::path(o.exr) || (option == std::string("--html") && p == o.report);
-    for (const std::string& input : o.inputs) clash = clash || std::filesystem::equivalent(input, p, ec);
-    for (const std::string& output : outputs) clash = clash || p == std::filesystem::path(output);
-    if (clash)
-      return fail(Error{std::string(option) + ": " + *path + " would overwrite another file of this bake"});
+// A file that goes with a baked output in --output-dir: beside it, the output's stem and the
+// option's file name ("out/walk.glb" and --report quality.json -> "out/walk.quality.json").
+std::string side_file(const std::string& output, const std::string& name) {
+  if (name.empty()) return name;
+  const std::filesystem::path out(output);
+  return (out.parent_path() / (out.stem().string() + "." + name)).string();
+}
+
+// Each input's --report, --html and --exr: as given for --output, else beside its output.
+void plan_side_files(std::vector<BakeCommandOptions>& per_input) {
+  for (BakeCommandOptions& in : per_input) {
+    if (in.output_dir.empty()) continue;
+    in.report = side_file(in.output, in.report);
+    in.html = side_file(in.output, in.html);
+    in.exr = side_file(in.output, in.exr);
   }
+}
+
+// --report and --html name files of their own: not a folder, not another file of this bake (any
+// input's output, report, page or animation texture base name).
+int check_report_paths(std::span<const BakeCommandOptions> per_input) {
+  std::error_code ec;
+  std::map<std::filesystem::path, std::string> claimed;  // planned file -> what writes it
+  for (const BakeCommandOptions& o : per_input) {
+    const auto key = std::filesystem::weakly_canonical(o.output, ec);
+    claimed.emplace(key, "--output");
+  }
+  for (const BakeCommandOptions& o : per_input)
+    for (const auto& [option, path] : {std::pair{"--report", &o.report},
+                                       std::pair{"--html", &o.html}, std::pair{"--exr", &o.exr}}) {
+      if (path->empty()) continue;
+      const std::filesystem::path p(*path);
+      if (option != std::string("--exr") &&
+          (p.filename().empty() || std::filesystem::is_directory(p)))
+        return fail(Error{std::string(option) + ": " + *path + " is not a file name"});
+      bool clash = false;
+      for (const std::string& input : o.inputs)
+        clash = clash || std::filesystem::equivalent(input, p, ec);
+      // An --exr given for one input is checked against the other files when the clips' names are
+      // known (exr_paths); with --all-clips its base name is never written itself.
+      const auto key = std::filesystem::weakly_canonical(p, ec);
+      if (!(option == std::string("--exr") && o.all_clips))
+        clash = clash || !claimed.emplace(key, option).second;
+      if (clash)
+        return fail(Error{std::string(option) + ": " + *path +
+                          " would overwrite another file of this bake"});
+    }
   return exit_ok;
 }
 
@@ -352,14 +398,18 @@ int run_bake(const BakeCommandOptions& o) {
       return fail(tolerances.error());
   auto outputs = plan_outputs(o);
   if (!outputs) return fail(outputs.error());
-  if (const int code = check_report_paths(o, *outputs); code != exit_ok) return code;
+  std::vector<BakeCommandOptions> per_input(o.inputs.size(), o);
+  for (std::size_t i = 0; i < o.inputs.size(); ++i) {
+    per_input[i].input = o.inputs[i];
+    per_input[i].output = (*outputs)[i];
+  }
+  plan_side_files(per_input);
+  if (const int code = check_report_paths(per_input); code != exit_ok) return code;
 
   std::vector<InputBake> inputs;
   inputs.reserve(o.inputs.size());
   for (std::size_t i = 0; i < o.inputs.size(); ++i) {
-    InputBake& in = inputs.emplace_back(InputBake{o, nullptr, {}});
-    in.o.input = o.inputs[i];
-    in.o.output = (*outputs)[i];
+    InputBake& in = inputs.emplace_back(InputBake{per_input[i], nullptr, {}});
     if (const int code = prepare_input(in); code != exit_ok) return code;
   }
 
