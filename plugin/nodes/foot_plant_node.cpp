@@ -168,6 +168,19 @@ class FootPlantNode final : public SkeletalControl {
                        .type = PinType::bool_,
                        .default_value = true,
                        .doc = "lower the pelvis so planted legs reach, raise it with the ground"},
+                      {.name = "max_pelvis_drop",
+                       .type = PinType::float_,
+                       .default_value = 0.5f,
+                       .min = 0.0f,
+                       .max = 1.0f,
+                       .units = "1",
+                       .doc = "a leg lowers the pelvis by at most this fraction of its length"},
+                      {.name = "shift_pelvis",
+                       .type = PinType::bool_,
+                       .default_value = false,
+                       .doc = "move the pelvis sideways (horizontally) toward planted feet "
+                              "their legs cannot reach within max_extension, before lowering it "
+                              "for what is left"},
                       {.name = "max_extension",
                        .type = PinType::float_,
                        .default_value = 0.98f,
@@ -236,6 +249,8 @@ class FootPlantNode final : public SkeletalControl {
     output_ = ctx.param<PinType::enum_>("output");
     adjust_pelvis_ = ctx.param<PinType::bool_>("adjust_pelvis");
     max_extension_ = ctx.param<PinType::float_>("max_extension");
+    max_pelvis_drop_ = ctx.param<PinType::float_>("max_pelvis_drop");
+    shift_pelvis_ = ctx.param<PinType::bool_>("shift_pelvis");
     hold_height_ = ctx.param<PinType::bool_>("hold_height");
     soften_ = ctx.param<PinType::float_>("soften");
     const FootPlanSettings settings = compile_plan_settings(ctx);
@@ -349,30 +364,59 @@ class FootPlantNode final : public SkeletalControl {
     }
 
     // The pelvis: with the ground (the lowest foot's offset), then down until every leg reaches
-    // its target within max_extension of its length (or the source's own extension).
+    // its target within max_extension of its length (or the source's own extension), by at most
+    // max_pelvis_drop of the leg's length; with shift_pelvis, sideways before that.
     float pelvis_offset = 0.0f;
     if (adjust_pelvis_ && pelvis_ >= 0 && n > 0) {
       pelvis_offset = lowest_lift;
-      float drop = 0.0f;
-      for (std::size_t k = 0; k < n; ++k) {
+      // Hip and reach of leg k, before the pelvis moves.
+      const auto hip_of = [&](std::size_t k) { return Vec3(edit.model(legs_[k].hip).col(3).head<3>()); };
+      const auto reach_of = [&](std::size_t k) {
         const Leg& leg = legs_[k];
-        const Vec3 hip = edit.model(leg.hip).col(3).head<3>() + up * pelvis_offset;
+        const Vec3 hip = hip_of(k);
         const Vec3 knee = edit.model(leg.knee).col(3).head<3>();
         const Vec3 ankle = edit.model(leg.ankle).col(3).head<3>();
-        const Vec3 hip_now = edit.model(leg.hip).col(3).head<3>();
-        const float length = (knee - hip_now).norm() + (ankle - knee).norm();
-        const float reach = std::max(max_extension_ * length, (ankle - hip_now).norm());
-        const Vec3 d = hip - s.target[k];
+        const float length = (knee - hip).norm() + (ankle - knee).norm();
+        return std::pair{length, std::max(max_extension_ * length, (ankle - hip).norm())};
+      };
+      // Sideways first (shift_pelvis): each planted leg still short of its target with the pelvis
+      // where it is pulls it horizontally by its shortfall, times its plant weight; a few rounds
+      // settle legs that pull apart on a compromise, and the drop below takes what is left.
+      Vec3 delta = up * pelvis_offset;
+      if (shift_pelvis_) {
+        for (int round = 0; round < 4; ++round) {
+          Vec3 pull = Vec3::Zero();
+          float pulling = 0.0f;
+          for (std::size_t k = 0; k < n; ++k) {
+            const float reach = reach_of(k).second;
+            const Vec3 d = s.target[k] - (hip_of(k) + delta);
+            const float vertical = d.dot(up);
+            const Vec3 horizontal = d - up * vertical;
+            const float h = horizontal.norm();
+            const float allowed = std::sqrt(std::max(0.0f, reach * reach - vertical * vertical));
+            if (h > allowed && h > 0.0f && s.weight[k] > 0.0f) {
+              pull += horizontal * ((h - allowed) / h * s.weight[k]);
+              pulling += 1.0f;
+            }
+          }
+          if (pulling == 0.0f) break;
+          delta += pull / pulling;
+        }
+      }
+      float drop = 0.0f;
+      for (std::size_t k = 0; k < n; ++k) {
+        const auto [length, reach] = reach_of(k);
+        const Vec3 d = hip_of(k) + delta - s.target[k];
         const float vertical = d.dot(up);
         const float horizontal2 = std::max(0.0f, d.squaredNorm() - vertical * vertical);
         const float room = reach * reach - horizontal2;
         const float need = room > 0.0f ? vertical - std::sqrt(room) : vertical;
-        drop = std::max(drop, std::min(need, 0.5f * length));
+        drop = std::max(drop, std::min(need, max_pelvis_drop_ * length));
       }
       pelvis_offset -= drop;
-      if (pelvis_offset != 0.0f) {
+      delta -= up * drop;
+      if (delta != Vec3::Zero()) {
         const int parent = pose.skeleton().parents[pelvis_];
-        Vec3 delta = up * pelvis_offset;
         if (parent >= 0) delta = edit.model(parent).topLeftCorner<3, 3>().inverse() * delta;
         edit.set_local_translation(pelvis_, pose.local(pelvis_).translation + delta);
       }
@@ -503,6 +547,8 @@ class FootPlantNode final : public SkeletalControl {
   std::int32_t output_ = in_place;
   bool adjust_pelvis_ = true;
   float max_extension_ = 0.98f;
+  float max_pelvis_drop_ = 0.5f;
+  bool shift_pelvis_ = false;
   bool hold_height_ = false;
   float soften_ = 1.0f;
   float source_ground_ = 0.0f;

@@ -488,3 +488,85 @@ TEST_CASE(
 }
 
 }  // namespace ikg
+
+namespace ikg {
+
+namespace {
+
+// Over the planted frames of a bake: the largest distance between an ankle and its target, and
+// the largest leg extension (hip to ankle over the leg's length) beyond the larger of `allowed`
+// and the source's own extension at that frame.
+struct PlantedLegs {
+  float miss = 0.0f;
+  float over_extension = 0.0f;
+};
+
+PlantedLegs planted_legs(const BakeResult& r, const CompiledGraphPtr& g, const Skeleton& s,
+                         const BakeResult& source, float allowed, int feet) {
+  const std::size_t joints = static_cast<std::size_t>(s.joint_count());
+  std::vector<Mat4> model(joints), src(joints);
+  PlantedLegs out;
+  const char* legs[2][3] = {{"thigh_l", "calf_l", "foot_l"}, {"thigh_r", "calf_r", "foot_r"}};
+  for (int k = 0; k < feet; ++k) {
+    const OutputTrace& planted = trace(r, g, "contact_" + std::to_string(k + 1));
+    const OutputTrace& target = trace(r, g, "target_" + std::to_string(k + 1));
+    REQUIRE(target.width == 3);
+    const auto at = [&](const std::vector<Mat4>& m, int leg_joint) {
+      return Vec3(m[static_cast<std::size_t>(s.find(legs[k][leg_joint]))].col(3).head<3>());
+    };
+    for (std::size_t f = 0; f < planted.values.size(); ++f) {
+      if (planted.values[f] == 0.0f) continue;
+      local_to_model(s, std::span<const Transform>(r.clip.frames).subspan(f * joints, joints), model);
+      local_to_model(s, std::span<const Transform>(source.clip.frames).subspan(f * joints, joints), src);
+      const Vec3 want(target.values[3 * f], target.values[3 * f + 1], target.values[3 * f + 2]);
+      out.miss = std::max(out.miss, (at(model, 2) - want).norm());
+      const float length = (at(model, 1) - at(model, 0)).norm() + (at(model, 2) - at(model, 1)).norm();
+      const float source_extension = (at(src, 2) - at(src, 0)).norm() / length;
+      const float extension = (at(model, 2) - at(model, 0)).norm() / length;
+      out.over_extension = std::max(out.over_extension, extension - std::max(allowed, source_extension));
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("FootPlant: shift_pelvis moves the pelvis sideways so planted legs reach without over-extending",
+          "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  const BakeResult source =
+      bake_graph(test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry()));
+  // One planted leg (the left): nothing pulls the pelvis the other way. In double stance two
+  // legs pulling apart meet in a compromise and the drop does the rest.
+  const auto run = [&](const std::string& fields) {
+    const CompiledGraphPtr g = test::compile_ok(R"({"ikgraph": 1, "nodes": {
+        "clip": {"type": "SampleClip", "clip": "Walk"},
+        "plant": {"type": "FootPlant", "pose": "@clip", "feet": [{"bone": "foot_l", "toe": "toe_l"}], )" +
+                                                    fields + R"(},
+        "out": {"type": "OutputPose", "pose": "@plant"}}})",
+                                                s, w.clips, ik_registry());
+    const BakeResult r = bake_graph(g);
+    return std::pair{planted_legs(r, g, s, source, 0.9f, 1), r};
+  };
+  const auto [capped, capped_bake] = run(R"("max_pelvis_drop": 0, "max_extension": 0.9)");
+  const auto [shifted, shifted_bake] =
+      run(R"("max_pelvis_drop": 0, "max_extension": 0.9, "shift_pelvis": true)");
+  REQUIRE(capped_bake.clip.frames.size() == shifted_bake.clip.frames.size());
+  INFO("no drop: miss " << capped.miss << " m, over-extension " << capped.over_extension
+                        << "; shifted: miss " << shifted.miss << " m, over-extension "
+                        << shifted.over_extension);
+  CHECK(capped.miss <= 1e-3f);
+  CHECK(capped.over_extension > 0.01f);  // the pelvis must move for the legs to stay bent
+  CHECK(shifted.miss <= 1e-3f);
+  CHECK(shifted.over_extension <= 1e-3f);
+  // The shift is horizontal: with no drop on flat ground the pelvis keeps the source's height.
+  const int pelvis = s.find("hips");
+  for (std::size_t f = 0; f < shifted_bake.clip.times.size(); ++f) {
+    const std::size_t i = f * static_cast<std::size_t>(s.joint_count()) + static_cast<std::size_t>(pelvis);
+    CHECK(shifted_bake.clip.frames[i].translation.y() ==
+          Approx(capped_bake.clip.frames[i].translation.y()).margin(1e-6));
+  }
+}
+
+}  // namespace ikg
