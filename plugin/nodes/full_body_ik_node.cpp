@@ -19,6 +19,9 @@ namespace ikg::ik::nodes {
 namespace {
 
 constexpr int slot_count = 6;
+// Per-frame support weights (support_weight_k): one per foot a graph links, four like FootPlant's
+// weight_k outputs (a quadruped).
+constexpr int support_pin_count = 4;
 constexpr float pi = std::numbers::pi_v<float>;
 
 // "target_3": the pins and parameters of effector slot k (1-based in files).
@@ -65,7 +68,14 @@ struct Slot {
 struct FullBodyState final : NodeState {
   FullBodyIK job;
   FullBodyIKWorkspace workspace;
-  std::vector<LocalTransform> locals, previous, output;
+  // This frame's incoming pose, the baker's previous output (temporal term without a warm start),
+  // the solve's output (kept to the next frame: the previous correction) and the warm start.
+  std::vector<LocalTransform> locals, previous, output, start;
+  // The incoming pose of the frame `output` was solved for.
+  std::vector<LocalTransform> last_locals;
+  std::int64_t last_frame = 0;
+  bool has_last = false;              // output and last_locals hold the frame before this one
+  std::vector<SupportPoint> support;  // the support points with this frame's weights
   std::vector<FullBodyConstraint> constraints;
   std::vector<float> errors;
   FullBodyResult result;
@@ -213,11 +223,26 @@ PinDesc joints_param() {
   };
 }
 
+std::vector<PinDesc> support_inputs() {
+  std::vector<PinDesc> pins;
+  for (int k = 1; k <= support_pin_count; ++k) {
+    pins.push_back({.name = slot("support_weight", k),
+                    .type = PinType::float_,
+                    .default_value = 1.0f,
+                    .min = 0.0f,
+                    .units = "1",
+                    .doc = "multiplies the weight of the support points with weight_pin " +
+                           std::to_string(k) + " this frame (link FootPlant's weight_k: only "
+                           "planted feet support the body); negative counts as 0"});
+  }
+  return pins;
+}
+
 PinDesc support_param() {
   return {.name = "support",
           .type = PinType::list,
-          .doc = "points of the support area for the balance term (heels, toes of the planted "
-                 "feet)",
+          .doc = "points of the support area for the balance term (heels, toes of the feet); "
+                 "balance is off in a frame where none has weight",
           .fields = {
               {.name = "bone", .type = PinType::bone, .doc = "the bone the point is on"},
               {.name = "offset",
@@ -231,6 +256,13 @@ PinDesc support_param() {
                .min = 0.0f,
                .units = "1",
                .doc = "its share of the support centre"},
+              {.name = "weight_pin",
+               .type = PinType::int_,
+               .default_value = std::int32_t{0},
+               .min = 0.0f,
+               .max = static_cast<float>(support_pin_count),
+               .doc = "k: the share is multiplied by support_weight_k every frame; 0 (default): "
+                      "fixed"},
           }};
 }
 
@@ -263,7 +295,7 @@ class FullBodyIKNode final : public SkeletalControl {
                  .units = "1",
                  .doc = "pull of the centre of mass over the support points; 0 off"},
             },
-            slot_inputs())),
+            concat(support_inputs(), slot_inputs()))),
         .outputs = output_pins(concat<PinDesc>(
             {
                 {.name = "converged",
@@ -320,14 +352,15 @@ class FullBodyIKNode final : public SkeletalControl {
                  .max = 1.0f,
                  .units = "rad",
                  .doc = "converged when every rotation and direction goal is this close"},
-                // Off by default: the solve stops once the goals are met, so a warm start keeps
-                // the previous frame's pose on the solved joints and drops this frame's incoming
-                // animation there (and redundant DOFs drift).
+                // Not the previous output itself: the solve stops once the goals are met, so that
+                // keeps the previous frame's pose on the solved joints and drops this frame's
+                // animation there (measured: up to 22 deg of foot yaw drift).
                 {.name = "warm_start",
                  .type = PinType::bool_,
-                 .default_value = false,
-                 .doc = "start from the previous frame's output (true) or from the incoming pose, "
-                        "every frame alike (false: keeps the animation on the solved joints)"},
+                 .default_value = true,
+                 .doc = "start from the incoming pose with the previous frame's correction (true; "
+                        "fewer iterations) or from the incoming pose alone, every frame alike "
+                        "(false: stateless, each frame's result independent of the others)"},
                 {.name = "other_joints",
                  .type = PinType::enum_,
                  .default_value = std::string("ball"),
@@ -366,6 +399,9 @@ class FullBodyIKNode final : public SkeletalControl {
     state->locals.resize(n);
     state->previous.resize(n);
     state->output.resize(n);
+    state->start.resize(n);
+    state->last_locals.resize(n);
+    state->support = support_;
     state->constraints = constraints_;
     state->errors.assign(constraints_.size(), 0.0f);
     FullBodyIK& job = state->job;
@@ -374,7 +410,7 @@ class FullBodyIKNode final : public SkeletalControl {
     job.joints = joints_;
     job.constraints = state->constraints;
     job.balance.up_ms = up_;
-    job.balance.support = support_;
+    job.balance.support = state->support;
     job.settings = settings_;
     job.workspace = &state->workspace;
     job.output = state->output;
@@ -406,11 +442,7 @@ class FullBodyIKNode final : public SkeletalControl {
 
     bind_joints(ctx, skeleton);
     bind_slots(ctx);
-    for (const Record& r : ctx.records("support")) {
-      const int bone = field<PinType::bone>(r, "bone");
-      if (bone < 0) continue;
-      support_.push_back({bone, field<PinType::vec3>(r, "offset"), field<PinType::float_>(r, "weight")});
-    }
+    bind_support(ctx);
   }
 
   const char* can_evaluate(EvalContext& ctx, GraphPose& pose,
@@ -419,18 +451,29 @@ class FullBodyIKNode final : public SkeletalControl {
     const int n = static_cast<int>(s.locals.size());
     for (int j = 0; j < n; ++j) s.locals[j] = to_solver(pose.local(j));
     FullBodyIK& job = s.job;
+    const float temporal = ctx.in(temporal_);
+    const bool warm = settings_.warm_start && s.has_last && ctx.frame().frame == s.last_frame + 1;
     const Pose* previous = ctx.frame().previous;
-    const bool use_previous = previous != nullptr && previous->local.size() == s.previous.size() &&
-                              (settings_.warm_start || ctx.in(temporal_) > 0.0f);
-    if (use_previous) {
+    if (warm) {
+      warm_start_pose(s);
+      job.previous = s.start;
+    } else if (previous != nullptr && previous->local.size() == s.previous.size() &&
+               temporal > 0.0f) {
       for (int j = 0; j < n; ++j) s.previous[j] = to_solver(previous->local[j]);
       job.previous = s.previous;
     } else {
       job.previous = {};
     }
+    // previous is the start only with a warm start; otherwise it only feeds the temporal term.
+    job.settings.warm_start = warm;
+    // A warm start is near the solution, where the undamped (Gauss-Newton) step is right; the
+    // default initial damping (1e-2, far above desired_weight) would also freeze the redundant
+    // DOFs where the previous correction left them (figures in docs/full-body-ik.md).
+    job.settings.damping = warm ? settings_.damping_min : settings_.damping;
     job.desired_weight = ctx.in(desired_);
-    job.temporal_weight = use_previous ? ctx.in(temporal_) : 0.0f;
-    job.balance.weight = support_.empty() ? 0.0f : ctx.in(balance_);
+    job.temporal_weight = job.previous.empty() ? 0.0f : temporal;
+    const float strength = support_strength(ctx, s);
+    job.balance.weight = strength > 0.0f ? ctx.in(balance_) * strength : 0.0f;
     for (const Slot& slot : slots_) {
       if (slot.position >= 0) {
         FullBodyConstraint& c = s.constraints[slot.position];
@@ -465,15 +508,56 @@ class FullBodyIKNode final : public SkeletalControl {
         edit.set_local_translation(j, s.output[j].translation);
     }
     write_outputs(ctx, s.result, s.errors);
+    std::copy(s.locals.begin(), s.locals.end(), s.last_locals.begin());
+    s.last_frame = ctx.frame().frame;
+    s.has_last = true;
   }
 
   void on_pass_through(EvalContext& ctx, NodeState* state) const noexcept override {
     auto& s = static_cast<FullBodyState&>(*state);
+    s.has_last = false;  // the next frame's warm start would carry a correction not applied here
     std::fill(s.errors.begin(), s.errors.end(), 0.0f);
     write_outputs(ctx, FullBodyResult{}, s.errors);
   }
 
  private:
+  // The warm start: this frame's incoming pose with the previous frame's correction on each
+  // joint, the correction taken in the joint's local frame (last incoming^-1 * last output), the
+  // frame the solver's coordinates are increments in. A free root's translation carries its
+  // offset the same way. The animation of this frame stays; only the correction is carried.
+  static void warm_start_pose(FullBodyState& s) noexcept {
+    const int n = static_cast<int>(s.locals.size());
+    for (int j = 0; j < n; ++j) {
+      const LocalTransform& in = s.locals[j];
+      const LocalTransform& last_in = s.last_locals[j];
+      const LocalTransform& last_out = s.output[j];
+      LocalTransform& start = s.start[j];
+      start = in;
+      // Joints the last solve left alone start exactly where they come in.
+      if (last_out.rotation.coeffs() != last_in.rotation.coeffs())
+        start.rotation =
+            (in.rotation * (last_in.rotation.conjugate() * last_out.rotation)).normalized();
+      if (last_out.translation != last_in.translation)
+        start.translation = in.translation + (last_out.translation - last_in.translation);
+    }
+  }
+
+  // Sets this frame's support weights; returns the factor on balance_weight: the strongest
+  // support point's per-frame weight (at most 1), so the term fades out with the last planted foot
+  // and is off (0) in a frame where no point has weight, instead of jumping off.
+  float support_strength(EvalContext& ctx, FullBodyState& s) const noexcept {
+    if (support_.empty()) return 0.0f;
+    float strongest = 0.0f;
+    for (std::size_t i = 0; i < support_.size(); ++i) {
+      const int k = support_pin_[i];
+      // Negative reads as 0; NaN is kept for validate() to refuse (the frame passes through).
+      const float scale = k < 0 ? 1.0f : std::max(ctx.in(support_weight_[k]), 0.0f);
+      s.support[i].weight = support_[i].weight * scale;
+      if (support_[i].weight > 0.0f && scale > strongest) strongest = std::min(scale, 1.0f);
+    }
+    return strongest;
+  }
+
   void write_outputs(EvalContext& ctx, const FullBodyResult& r,
                      const std::vector<float>& errors) const noexcept {
     ctx.set(converged_, r.converged);
@@ -560,6 +644,28 @@ class FullBodyIKNode final : public SkeletalControl {
     }
   }
 
+  void bind_support(NodeCompileContext& ctx) {
+    bool used[support_pin_count] = {};
+    for (const Record& r : ctx.records("support")) {
+      const int bone = field<PinType::bone>(r, "bone");
+      if (bone < 0) continue;
+      support_.push_back(
+          {bone, field<PinType::vec3>(r, "offset"), field<PinType::float_>(r, "weight")});
+      const int k = field<PinType::int_>(r, "weight_pin");
+      support_pin_.push_back(k - 1);
+      if (k > 0) used[k - 1] = true;
+    }
+    for (int k = 0; k < support_pin_count; ++k) {
+      support_weight_[k] = ctx.input<PinType::float_>(slot("support_weight", k + 1));
+      if (ctx.given(slot("support_weight", k + 1)) && !used[k]) {
+        ctx.error(slot("support_weight", k + 1),
+                  "given, but no support point has weight_pin " + std::to_string(k + 1) +
+                      ": add \"weight_pin\": " + std::to_string(k + 1) +
+                      " to the points it weighs");
+      }
+    }
+  }
+
   void bind_slots(NodeCompileContext& ctx) {
     for (int k = 1; k <= slot_count; ++k) {
       Slot s;
@@ -620,7 +726,9 @@ class FullBodyIKNode final : public SkeletalControl {
   std::vector<Output<PinType::float_>> unused_errors_;  // error pins of unused slots (stay 0)
   std::vector<FullBodyJoint> joints_;                  // one per skeleton joint
   std::vector<FullBodyConstraint> constraints_;        // templates: bones, kinds, offsets
-  std::vector<SupportPoint> support_;
+  std::vector<SupportPoint> support_;                  // weights as in the file
+  std::vector<int> support_pin_;                       // per point: its support_weight pin, or -1
+  Input<PinType::float_> support_weight_[support_pin_count];
   Vec3 up_ = Vec3::UnitY();
   FullBodySettings settings_;
 };
