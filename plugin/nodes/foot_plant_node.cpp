@@ -27,6 +27,7 @@ struct Leg {
   int knee = -1;
   int ankle = -1;
   int toe = -1;
+  int contact = -1;  // the point held on the ground: the ankle or the toe
   std::vector<int> knee_path;   // hip's child ... knee
   std::vector<int> ankle_path;  // knee's child ... ankle
 };
@@ -122,11 +123,19 @@ class FootPlantNode final : public SkeletalControl {
                        {
                            {.name = "bone",
                             .type = PinType::bone,
-                            .doc = "the ankle (the joint held on the ground)"},
+                            .doc = "the ankle: the legs' IK tip, and by default the point held "
+                                   "on the ground"},
                            {.name = "toe",
                             .type = PinType::bone,
                             .default_value = std::string(),
                             .doc = "the toe or ball, for the report's penetration check"},
+                           {.name = "contact",
+                            .type = PinType::enum_,
+                            .default_value = std::string("ankle"),
+                            .doc = "the point found planted and held on the ground: the ankle, "
+                                   "or the toe (the ankle then moves with it, so the heel can "
+                                   "lift about a planted toe); toe needs the foot's toe",
+                            .enum_values = {"ankle", "toe"}},
                            {.name = "knee",
                             .type = PinType::bone,
                             .default_value = std::string(),
@@ -286,9 +295,9 @@ class FootPlantNode final : public SkeletalControl {
     const std::vector<GivenContact> given =
         compile_given_contacts(ctx, static_cast<int>(legs_.size()), clip);
     if (!ok || !clip || !ground) return;
-    std::vector<int> ankles;
-    for (const Leg& leg : legs_) ankles.push_back(leg.ankle);
-    auto plan = plan_feet(skeleton, *clip, ankles, given, settings);
+    std::vector<int> points;
+    for (const Leg& leg : legs_) points.push_back(leg.contact);
+    auto plan = plan_feet(skeleton, *clip, points, given, settings);
     if (!plan) {
       ctx.error("feet", plan.error().message);
       return;
@@ -322,14 +331,14 @@ class FootPlantNode final : public SkeletalControl {
       return ground_.height_at(world.x(), world.z()) - source_ground_;
     };
 
-    // Each foot's target: the source ankle lifted by the ground under it, blended toward the
-    // planted position by the plant weight.
+    // Each foot's target: its contact point lifted by the ground under it, blended toward the
+    // planted position by the plant weight; the ankle moves as the contact point does.
     const std::size_t n = legs_.size();
     float lowest_lift = 0.0f;
     int planted_count = 0;
     for (std::size_t k = 0; k < n; ++k) {
       const Leg& leg = legs_[k];
-      const Vec3 source = edit.model(leg.ankle).col(3).head<3>();
+      const Vec3 source = edit.model(leg.contact).col(3).head<3>();
       const FootAtTime at = foot_at(plan_, static_cast<int>(k), t);
       const auto& contacts = plan_.contacts[k];
       float lift = lift_at(source - drift);
@@ -355,7 +364,7 @@ class FootPlantNode final : public SkeletalControl {
         target += (planted - target) * at.weight;
         normal = ground_.normal_at(c.ground_position.x(), c.ground_position.z());
       }
-      s.target[k] = target;
+      s.target[k] = target + (edit.model(leg.ankle).col(3).head<3>() - source);
       s.weight[k] = at.weight;
       s.planted[k] = at.planted ? 1 : 0;
       s.normal[k] = normal;
@@ -495,6 +504,7 @@ class FootPlantNode final : public SkeletalControl {
       Leg leg;
       leg.ankle = field<PinType::bone>(r, "bone");
       leg.toe = field<PinType::bone>(r, "toe");
+      const bool toe_contact = field<PinType::enum_>(r, "contact") == 1;
       leg.knee = field<PinType::bone>(r, "knee");
       leg.hip = field<PinType::bone>(r, "hip");
       if (leg.ankle < 0) {
@@ -522,10 +532,15 @@ class FootPlantNode final : public SkeletalControl {
                                    "\"");
         chain = false;
       }
+      if (toe_contact && leg.toe < 0) {
+        ctx.error(at + ".contact", "contact \"toe\" needs the foot's toe: name it in \"toe\"");
+        chain = false;
+      }
       if (!chain) {
         ok = false;
         continue;
       }
+      leg.contact = toe_contact ? leg.toe : leg.ankle;
       leg.knee_path = path_below(skeleton, leg.hip, leg.knee);
       leg.ankle_path = path_below(skeleton, leg.knee, leg.ankle);
       legs_.push_back(std::move(leg));

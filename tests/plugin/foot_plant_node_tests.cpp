@@ -325,6 +325,10 @@ TEST_CASE("FootPlant: bad feet, contacts and bones are one line each", "[plugin]
       "nodes.plant.contacts[0]: the contact");
   one(errors(graph_text("", R"("pelvis": "thigh_l")")), "nodes.plant.pelvis");
   one(errors(graph_text("", R"("clip": "Run")")), "nodes.plant.clip: clip \"Run\" not found");
+  one(errors(R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip"},
+      "plant": {"type": "FootPlant", "pose": "@clip", "feet": [{"bone": "foot_l", "contact": "toe"}]},
+      "out": {"type": "OutputPose", "pose": "@plant"}}})"),
+      "nodes.plant.feet[0].contact: contact \"toe\" needs the foot's toe");
   const auto bad_bone = errors(R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip"},
       "plant": {"type": "FootPlant", "pose": "@clip", "feet": [{"bone": "foot_x"}]},
       "out": {"type": "OutputPose", "pose": "@plant"}}})");
@@ -567,6 +571,65 @@ TEST_CASE("FootPlant: shift_pelvis moves the pelvis sideways so planted legs rea
     CHECK(shifted_bake.clip.frames[i].translation.y() ==
           Approx(capped_bake.clip.frames[i].translation.y()).margin(1e-6));
   }
+}
+
+}  // namespace ikg
+
+namespace ikg {
+
+TEST_CASE("FootPlant: contact toe finds and holds the toes, the heels lift about them", "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  const CompiledGraphPtr g = test::compile_ok(R"({"ikgraph": 1, "nodes": {
+      "clip": {"type": "SampleClip", "clip": "Walk"},
+      "plant": {"type": "FootPlant", "pose": "@clip",
+                "feet": [{"bone": "foot_l", "toe": "toe_l", "contact": "toe"},
+                         {"bone": "foot_r", "toe": "toe_r", "contact": "toe"}]},
+      "out": {"type": "OutputPose", "pose": "@plant"}}})",
+                                              s, w.clips, ik_registry());
+  const CompiledGraphPtr source_graph =
+      test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry());
+  const BakeResult out = bake_graph(g);
+  const BakeResult src = bake_graph(source_graph);
+  const std::vector<FootContact> contacts = planted_runs(out, g);
+  REQUIRE(contacts.size() >= 2);
+  const auto toes = [&](const BakedClip& clip) {
+    MotionMetricsInput in;
+    in.skeleton = &s;
+    in.frames = clip.frames;
+    in.times = clip.times;
+    in.feet = {MetricsFoot{{BonePoint{s.find("toe_l"), Vec3::Zero()}}},
+               MetricsFoot{{BonePoint{s.find("toe_r"), Vec3::Zero()}}}};
+    in.contacts = contacts;
+    auto m = compute_motion_metrics(in);
+    REQUIRE(m);
+    return *m;
+  };
+  const MotionMetrics before = toes(src.clip);
+  const MotionMetrics after = toes(out.clip);
+  INFO("toe skate per contact, worst: source " << max_contact_skate(before) << " m, planted "
+                                               << max_contact_skate(after) << " m");
+  CHECK(max_contact_skate(before) > 0.01f);
+  CHECK(max_contact_skate(after) <= 1e-3f);
+  // A toe contact outlasts the heel's: during it the ankle rises as in the source (the heel roll),
+  // so the ankle is not held at one height.
+  std::vector<Mat4> model(static_cast<std::size_t>(s.joint_count()));
+  bool heel_lifted = false;
+  for (const FootContact& c : contacts) {
+    float low = 1e9f, high = -1e9f;
+    for (int f = c.first; f <= c.last; ++f) {
+      local_to_model(s, std::span<const Transform>(out.clip.frames)
+                            .subspan(static_cast<std::size_t>(f * s.joint_count()),
+                                     static_cast<std::size_t>(s.joint_count())),
+                     model);
+      const float y = model[static_cast<std::size_t>(s.find(c.foot == 0 ? "foot_l" : "foot_r"))](1, 3);
+      low = std::min(low, y);
+      high = std::max(high, y);
+    }
+    heel_lifted = heel_lifted || high - low > 0.01f;
+  }
+  CHECK(heel_lifted);
+
 }
 
 }  // namespace ikg
