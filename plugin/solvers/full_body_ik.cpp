@@ -83,6 +83,45 @@ IkStatus validate_joint(const FullBodyJoint& j, int i, int parent) {
   return {};
 }
 
+// x * 0 is 0 for finite x and NaN otherwise: sums of these test many numbers without branches.
+inline float zero_if_finite(const Vec3& v) { return v.x() * 0.0f + v.y() * 0.0f + v.z() * 0.0f; }
+inline float zero_if_finite(const Quat& q) { return q.x() * 0.0f + q.y() * 0.0f + q.z() * 0.0f + q.w() * 0.0f; }
+inline bool near_unit(const Quat& q) { return std::abs(q.squaredNorm() - 1.0f) < 2e-3f; }
+
+// True when every local transform is finite with a unit rotation (the rules the per-element loops
+// below check one by one, in the order they report them, when this says no).
+bool locals_ok(std::span<const LocalTransform> locals) {
+  float acc = 0.0f;
+  bool units = true;
+  for (const LocalTransform& t : locals) {
+    acc += zero_if_finite(t.translation) + zero_if_finite(t.rotation) + zero_if_finite(t.scale);
+    units &= near_unit(t.rotation);
+  }
+  return acc == 0.0f && units;
+}
+
+// True when validate_joint() would accept every joint; a quick screen without branches for the
+// common case (ball joints with default settings), the exact checks running only when it fails.
+bool joints_ok(std::span<const FullBodyJoint> joints, std::span<const int> parents) {
+  float acc = 0.0f;
+  bool ok = true;
+  for (size_t i = 0; i < joints.size(); ++i) {
+    const FullBodyJoint& j = joints[i];
+    acc += zero_if_finite(j.axis0) + zero_if_finite(j.axis1) + zero_if_finite(j.reference) + j.stiffness * 0.0f +
+           j.preferred_weight * 0.0f + j.mass * 0.0f + j.preferred[0] * 0.0f + j.preferred[1] * 0.0f +
+           j.preferred[2] * 0.0f;
+    ok &= j.min_angle[0] <= j.max_angle[0];
+    ok &= j.min_angle[1] <= j.max_angle[1];
+    ok &= j.min_angle[2] <= j.max_angle[2];
+    ok &= j.stiffness >= 0.0f;
+    ok &= j.preferred_weight >= 0.0f;
+    ok &= !(j.type == DofType::free_root && parents[i] >= 0);
+    if (j.has_reference || j.type == DofType::hinge || j.type == DofType::universal)
+      ok &= validate_joint(j, static_cast<int>(i), parents[i]).ok();
+  }
+  return acc == 0.0f && ok;
+}
+
 }  // namespace
 
 IkStatus FullBodyIK::validate() const {
@@ -102,15 +141,19 @@ IkStatus FullBodyIK::validate() const {
       workspace->support_capacity() < static_cast<int>(balance.support.size()))
     return fail(IkError::workspace_too_small, "FullBodyIK: workspace missing or not prepared for these counts");
   if (!root_parent_ms.allFinite()) return fail(IkError::non_finite_input, "FullBodyIK: root_parent_ms is NaN or infinite");
-  for (int i = 0; i < n; ++i)
-    if (!finite(locals[i])) return fail(IkError::non_finite_input, "FullBodyIK: a local transform is NaN or infinite", i);
-  for (int i = 0; i < n; ++i)
-    if (!unit(locals[i].rotation)) return fail(IkError::not_unit_rotation, "FullBodyIK: a local rotation is not unit", i);
+  if (!locals_ok(locals)) {
+    for (int i = 0; i < n; ++i)
+      if (!finite(locals[i])) return fail(IkError::non_finite_input, "FullBodyIK: a local transform is NaN or infinite", i);
+    for (int i = 0; i < n; ++i)
+      if (!unit(locals[i].rotation)) return fail(IkError::not_unit_rotation, "FullBodyIK: a local rotation is not unit", i);
+  }
   if (!detail::affine_invertible(root_parent_ms))
     return fail(IkError::root_parent_singular, "FullBodyIK: root_parent_ms is not an invertible affine matrix");
-  for (int i = 0; i < static_cast<int>(joints.size()); ++i) {
-    const IkStatus st = validate_joint(joints[i], i, parents[i]);
-    if (!st) return st;
+  if (!joints_ok(joints, parents)) {
+    for (int i = 0; i < static_cast<int>(joints.size()); ++i) {
+      const IkStatus st = validate_joint(joints[i], i, parents[i]);
+      if (!st) return st;
+    }
   }
   for (int i = 0; i < nc; ++i) {
     const FullBodyConstraint& c = constraints[i];
@@ -172,39 +215,110 @@ IkStatus FullBodyIK::validate() const {
 
 namespace {
 
-// In-place Cholesky of the m x m symmetric matrix whose lower triangle is stored column-major at
-// a (element (i, j), i >= j, at a[j * ld + i]), then the solve of a x = x. Right-looking: each
-// column's update of the trailing columns is a run of independent axpys along contiguous memory,
-// which keeps the small systems (12-20 rows) from waiting on dot-product chains. Returns false
-// when the matrix is not positive definite (the step is then rejected).
-bool cholesky_solve(float* a, int ld, int m, float* x) {
+// In-place LDL^T factorisation of the m x m symmetric matrix whose lower triangle is stored
+// column-major at a (element (i, j), i >= j, at a[j * ld + i]), then the solve of a x = x. The
+// small systems (12-20 rows) are latency-bound, so: no square roots (LDL^T rather than Cholesky),
+// right-looking updates (independent axpys along contiguous columns, the next diagonal first) and
+// the back substitution adding the term it waits for last. M > 0: the size is M at compile time
+// (loops unrolled, no mispredicted loop exits), the caller having padded the system to M with
+// identity rows, which changes nothing in the first m (their products with the zeros are exact).
+// Returns false when the matrix is not positive definite (the step is then rejected).
+template <int M>
+bool ldlt_solve(float* a, int ld, int m_dynamic, float* x) {
+  const int m = M > 0 ? M : m_dynamic;
+  float dinv[M > 0 ? M : 1];
   for (int j = 0; j < m; ++j) {
     float* cj = a + static_cast<std::ptrdiff_t>(j) * ld;
-    const float d2 = cj[j];
-    if (!(d2 > 0.0f)) return false;
-    const float d = std::sqrt(d2);
-    const float inv = 1.0f / d;
-    cj[j] = inv;  // the reciprocal of the diagonal, for the two triangular solves
-    for (int i = j + 1; i < m; ++i) cj[i] *= inv;
+    const float d = cj[j];
+    if (!(d > 0.0f)) return false;
+    const float di = 1.0f / d;
+    if constexpr (M > 0) dinv[j] = di;
+    cj[j] = di;  // kept for the solve
     for (int c = j + 1; c < m; ++c) {
       float* cc = a + static_cast<std::ptrdiff_t>(c) * ld;
-      const float l = cj[c];
+      const float l = cj[c] * di;  // L(c, j)
       for (int i = c; i < m; ++i) cc[i] -= l * cj[i];
     }
+    for (int i = j + 1; i < m; ++i) cj[i] *= di;
   }
-  for (int j = 0; j < m; ++j) {  // L z = x, column by column
+  for (int j = 0; j < m; ++j) {  // L z = x (unit diagonal), column by column
     const float* cj = a + static_cast<std::ptrdiff_t>(j) * ld;
-    const float z = x[j] * cj[j];
-    x[j] = z;
+    const float z = x[j];
     for (int i = j + 1; i < m; ++i) x[i] -= cj[i] * z;
   }
-  for (int i = m - 1; i >= 0; --i) {  // L^T x = z
+  for (int j = 0; j < m; ++j) {  // D^-1
+    if constexpr (M > 0)
+      x[j] *= dinv[j];
+    else
+      x[j] *= a[static_cast<std::ptrdiff_t>(j) * ld + j];
+  }
+  for (int i = m - 1; i >= 0; --i) {  // L^T x = z (unit diagonal)
     const float* ci = a + static_cast<std::ptrdiff_t>(i) * ld;
     float s = x[i];
-    for (int p = i + 1; p < m; ++p) s -= ci[p] * x[p];
-    x[i] = s * ci[i];
+    for (int p = m - 1; p > i; --p) s -= ci[p] * x[p];
+    x[i] = s;
   }
   return true;
+}
+
+// Pads the m x m system at a (layout as ldlt_solve) with identity rows to the next multiple of 4
+// up to 32 and solves it with the unrolled factorisation; larger ones in place as they are. ld
+// must be at least that multiple.
+bool solve_small_system(float* a, int ld, int m, float* x) {
+  const int m4 = (m + 3) & ~3;
+  if (m4 > 32) return ldlt_solve<0>(a, ld, m, x);
+  for (int j = 0; j < m4; ++j) {
+    float* cj = a + static_cast<std::ptrdiff_t>(j) * ld;
+    for (int i = std::max(j, m); i < m4; ++i) cj[i] = i == j ? 1.0f : 0.0f;
+  }
+  for (int i = m; i < m4; ++i) x[i] = 0.0f;
+  switch (m4) {
+    case 4: return ldlt_solve<4>(a, ld, m, x);
+    case 8: return ldlt_solve<8>(a, ld, m, x);
+    case 12: return ldlt_solve<12>(a, ld, m, x);
+    case 16: return ldlt_solve<16>(a, ld, m, x);
+    case 20: return ldlt_solve<20>(a, ld, m, x);
+    case 24: return ldlt_solve<24>(a, ld, m, x);
+    case 28: return ldlt_solve<28>(a, ld, m, x);
+    default: return ldlt_solve<32>(a, ld, m, x);
+  }
+}
+
+// Rows i < RA of ja and j < RB of jb (row-major, stride ld) dotted over the column segments
+// (lo, n; multiples of 4) into out(i, j): a block of the small system in one pass over the columns.
+template <int RA, int RB>
+void block_product(const float* ja, const float* jb, int ld, const int* seg, int ns, float (&out)[3][3]) {
+  using A4 = Eigen::Array4f;
+  A4 acc[RA][RB];
+  for (int i = 0; i < RA; ++i)
+    for (int j = 0; j < RB; ++j) acc[i][j].setZero();
+  for (int t = 0; t < ns; ++t) {
+    const int end = seg[2 * t] + seg[2 * t + 1];
+    for (int c = seg[2 * t]; c < end; c += 4) {
+      A4 a[RA], b[RB];
+      for (int i = 0; i < RA; ++i) a[i] = Eigen::Map<const A4>(ja + static_cast<std::ptrdiff_t>(i) * ld + c);
+      for (int j = 0; j < RB; ++j) b[j] = Eigen::Map<const A4>(jb + static_cast<std::ptrdiff_t>(j) * ld + c);
+      for (int i = 0; i < RA; ++i)
+        for (int j = 0; j < RB; ++j) acc[i][j] += a[i] * b[j];
+    }
+  }
+  for (int i = 0; i < RA; ++i)
+    for (int j = 0; j < RB; ++j) out[i][j] = acc[i][j].sum();
+}
+
+void block_product(int ra, int rb, const float* ja, const float* jb, int ld, const int* seg, int ns,
+                   float (&out)[3][3]) {
+  switch (ra * 4 + rb) {
+    case 1 * 4 + 1: return block_product<1, 1>(ja, jb, ld, seg, ns, out);
+    case 1 * 4 + 2: return block_product<1, 2>(ja, jb, ld, seg, ns, out);
+    case 1 * 4 + 3: return block_product<1, 3>(ja, jb, ld, seg, ns, out);
+    case 2 * 4 + 1: return block_product<2, 1>(ja, jb, ld, seg, ns, out);
+    case 2 * 4 + 2: return block_product<2, 2>(ja, jb, ld, seg, ns, out);
+    case 2 * 4 + 3: return block_product<2, 3>(ja, jb, ld, seg, ns, out);
+    case 3 * 4 + 1: return block_product<3, 1>(ja, jb, ld, seg, ns, out);
+    case 3 * 4 + 2: return block_product<3, 2>(ja, jb, ld, seg, ns, out);
+    default: return block_product<3, 3>(ja, jb, ld, seg, ns, out);
+  }
 }
 
 struct Solve {
@@ -257,6 +371,7 @@ struct Solve {
   void gradient() {
     auto b = k.b.head(dofs);
     b = k.D.head(dofs).cwiseProduct(k.q.head(dofs) - k.c.head(dofs));
+    k.b.segment(dofs, k.dofs4 - dofs).setZero();
     for (int bl = 0; bl < k.blocks; ++bl)
       for (int i = k.blk_row[bl]; i < k.blk_row[bl] + k.blk_rows[bl]; ++i) {
         const float ri = k.r[i];
@@ -270,8 +385,12 @@ struct Solve {
 
   // The damped step: (J^T J + D + lambda I) dq = -b over the free DOFs. False if singular.
   bool step(float lambda) {
-    for (int d = 0; d < dofs; ++d) k.ainv[d] = k.frozen[d] ? 0.0f : 1.0f / (k.D[d] + lambda);
-    float* kk = k.K.data();  // lower triangle, column-major (cholesky_solve)
+    k.ainv.head(dofs) = (k.D.head(dofs).array() + lambda).inverse().matrix();
+    for (int d = 0; d < dofs; ++d)
+      if (k.frozen[d]) k.ainv[d] = 0.0f;
+    k.ainv.segment(dofs, k.dofs4 - dofs).setZero();  // the padding columns (spans) stay zero
+    k.dq.segment(dofs, k.dofs4 - dofs).setZero();
+    float* kk = k.K.data();  // lower triangle, column-major (solve_small_system)
     const int ld = static_cast<int>(k.K.cols());
     if (rows <= dofs) {
       // Short and fat: dq = -u + A^-1 J^T (I + J A^-1 J^T)^-1 J u, u = A^-1 b. With
@@ -301,18 +420,17 @@ struct Solve {
             if (sa[2 * x + 1] < sb[2 * y + 1]) ++x; else ++y;
           }
           const int ra = k.blk_row[ba], rb = k.blk_row[bb];
+          float blk[3][3];
+          block_product(k.blk_rows[ba], k.blk_rows[bb], k.Js.row(ra).data(), k.J.row(rb).data(),
+                        static_cast<int>(k.J.cols()), seg, ns, blk);
           for (int i = ra; i < ra + k.blk_rows[ba]; ++i) {
             const int jend = ba == bb ? i + 1 : rb + k.blk_rows[bb];
-            for (int j = rb; j < jend; ++j) {
-              float sum = i == j ? 1.0f : 0.0f;
-              for (int t = 0; t < ns; ++t)
-                sum += k.Js.row(i).segment(seg[2 * t], seg[2 * t + 1]).dot(k.J.row(j).segment(seg[2 * t], seg[2 * t + 1]));
-              kk[static_cast<std::ptrdiff_t>(j) * ld + i] = sum;
-            }
+            for (int j = rb; j < jend; ++j)
+              kk[static_cast<std::ptrdiff_t>(j) * ld + i] = blk[i - ra][j - rb] + (i == j ? 1.0f : 0.0f);
           }
         }
       }
-      if (!cholesky_solve(kk, ld, rows, k.y.data())) return false;
+      if (!solve_small_system(kk, ld, rows, k.y.data())) return false;
       auto dq = k.dq.head(dofs);
       dq = -k.u.head(dofs);
       for (int bl = 0; bl < k.blocks; ++bl)
@@ -331,7 +449,7 @@ struct Solve {
         }
         k.dq[i] = k.frozen[i] ? 0.0f : -k.b[i];
       }
-      if (!cholesky_solve(kk, ld, dofs, k.dq.data())) return false;
+      if (!solve_small_system(kk, ld, dofs, k.dq.data())) return false;
     }
     float largest = 0.0f;
     for (int d = 0; d < dofs; ++d) largest = std::max(largest, std::abs(k.dq[d]));
@@ -530,7 +648,7 @@ IkStatus check_jacobian(const FullBodyIK& job_in, JacobianMode mode, double step
   k.fk(k.q);
   k.axes(k.q);
   k.residual(job, k.r, k.con_error);
-  KD::MatR ja = KD::MatR::Zero(std::max(rows, 1), std::max(dofs, 1));
+  KD::MatR ja = KD::MatR::Zero(std::max(rows, 1), std::max(k.dofs4, 1));  // J is written to dofs4
   KD::MatR jf = ja;
   k.jacobian(job, ja);
   KD::VecX x = k.q;

@@ -176,7 +176,6 @@ struct FbikKernel {
   std::vector<V3> root_translation;  // incoming translation of roots
   std::vector<Q> frame;              // root-space rotation
   std::vector<V3> pos;               // root-space position
-  std::vector<Q> gref;               // frame(parent) * Ref at the last fk() (solved joints)
   std::vector<unsigned char> res_identity;  // Res is the identity (no reference): skipped in fk()
   std::vector<S> jl_b, jl_c;         // ball joints at the last fk(): left Jacobian coefficients
   std::vector<S> seg_mass;           // balance mass point of the segment parent -> joint
@@ -191,6 +190,7 @@ struct FbikKernel {
 
   // --- per DOF -------------------------------------------------------------------------------
   int dofs = 0;
+  int dofs4 = 0;  // dofs rounded up to a multiple of 4; J's columns dofs..dofs4 are zero
   std::vector<int> dof_joint;
   std::vector<V3> omega;             // root-space angular velocity per unit (rotation DOFs)
   VecX q, lo, hi, D, c;              // configuration, box, prior weights and centres
@@ -244,8 +244,8 @@ struct FbikKernel {
     cap_joints = std::max(joints, 0);
     cap_constraints = std::max(constraints, 0);
     cap_support = std::max(support, 0);
-    cap_dofs = 6 * cap_joints;  // every root may be free
-    cap_rows = 3 * cap_constraints + 2;
+    cap_dofs = (6 * cap_joints + 3) & ~3;  // every root may be free; whole groups of 4 (spans)
+    cap_rows = (3 * cap_constraints + 2 + 3) & ~3;  // whole groups of 4: the small system is padded
     const auto n = static_cast<size_t>(cap_joints);
     parent.assign(n, -1);
     dof_begin.assign(n, -1);
@@ -262,7 +262,6 @@ struct FbikKernel {
     root_translation.assign(n, V3::Zero());
     frame.assign(n, Q::Identity());
     pos.assign(n, V3::Zero());
-    gref.assign(n, Q::Identity());
     res_identity.assign(n, 1);
     jl_b.assign(n, S(0.5));
     jl_c.assign(n, S(1) / S(6));
@@ -577,7 +576,8 @@ struct FbikKernel {
         const S wpk = translation ? S(0) : wp;
         const S d = wd + wt + wpk;
         D[col] = d;
-        c[col] = d > S(0) ? (wd * bar[k] + wt * prev[k] + wpk * pref) / d : bar[k];
+        // Only the desired pose (the usual case): its centre, without the division.
+        c[col] = (d > S(0) && (wt != S(0) || wpk != S(0))) ? (wd * bar[k] + wt * prev[k] + wpk * pref) / d : bar[k];
         const S start = (has_prev && job.settings.warm_start) ? prev[k] : bar[k];
         q[col] = std::clamp(start, lo[col], hi[col]);
         frozen[col] = 0;
@@ -585,6 +585,7 @@ struct FbikKernel {
       dofs += nd;
     }
 
+    dofs4 = (dofs + 3) & ~3;
     // Row blocks and their column spans (every column with difference Jacobians: their rows are
     // only checked, not assumed, to vanish elsewhere).
     const bool full = job.settings.jacobian != JacobianMode::analytic;
@@ -613,13 +614,27 @@ struct FbikKernel {
       }
       if (overflow) {
         sp[0] = 0;
-        sp[1] = dofs;
+        sp[1] = dofs4;
         ns = dofs > 0 ? 1 : 0;
       } else {
         for (int x = 0; x < ns / 2; ++x) {
           std::swap(sp[2 * x], sp[2 * (ns - 1 - x)]);
           std::swap(sp[2 * x + 1], sp[2 * (ns - 1 - x) + 1]);
         }
+        // Whole groups of 4 columns (the extra columns of J are zero): the products then run on
+        // 4-wide vectors without remainders.
+        int m = 0;
+        for (int x = 0; x < ns; ++x) {
+          const int lo = sp[2 * x] & ~3, hi = (sp[2 * x + 1] + 3) & ~3;
+          if (m > 0 && lo <= sp[2 * m - 1]) {
+            sp[2 * m - 1] = std::max(sp[2 * m - 1], hi);
+          } else {
+            sp[2 * m] = lo;
+            sp[2 * m + 1] = hi;
+            ++m;
+          }
+        }
+        ns = m;
       }
       blk_spans[b] = ns;
     };
@@ -635,28 +650,28 @@ struct FbikKernel {
   const int* spans_of(int b) const { return span.data() + 2 * max_spans * b; }
 
   // ---------------------------------------------------------------------------------------------
-  // Forward kinematics at x (frames and positions of the eval list), keeping G = frame(parent) *
-  // Ref and the balls' left Jacobian coefficients for axes().
+  // Forward kinematics at x (frames and positions of the eval list), keeping the balls' left
+  // Jacobian coefficients for axes(). The local rotation does not wait for the parent's frame, so
+  // a chain costs one product per joint on its critical path.
   void fk(const VecX& x) {
     for (int e = 0; e < eval_count; ++e) {
       const int j = eval[e];
       const int p = parent[j];
       const int d0 = dof_begin[j];
+      Q local;
       if (d0 < 0) {
-        frame[j] = p < 0 ? incoming[j] : Q(frame[p] * incoming[j]);
+        local = incoming[j];
       } else {
-        const Q g = p < 0 ? ref[j] : Q(frame[p] * ref[j]);
-        gref[j] = g;
         const DofType t = static_cast<DofType>(type[j]);
-        Q f;
         if (t == DofType::ball || t == DofType::free_root) {
           const int r0 = t == DofType::free_root ? d0 + 3 : d0;
-          f = g * Mth::ball_exp(V3(x[r0], x[r0 + 1], x[r0 + 2]), jl_b[j], jl_c[j]);
+          local = ref[j] * Mth::ball_exp(V3(x[r0], x[r0 + 1], x[r0 + 2]), jl_b[j], jl_c[j]);
         } else {
-          f = g * dof_rotation(j, x.data() + d0);
+          local = ref[j] * dof_rotation(j, x.data() + d0);
         }
-        frame[j] = res_identity[j] ? f : Q(f * res[j]);
+        if (!res_identity[j]) local = local * res[j];
       }
+      frame[j] = p < 0 ? local : Q(frame[p] * local);
       if (p < 0) {
         V3 t = root_translation[j];
         if (d0 >= 0 && static_cast<DofType>(type[j]) == DofType::free_root) t += V3(x[d0], x[d0 + 1], x[d0 + 2]);
@@ -667,13 +682,14 @@ struct FbikKernel {
     }
   }
 
-  // Rotation axes (root space) of the solved DOFs at x, from what fk() left.
+  // Rotation axes (root space) of the solved DOFs at x, from the frames fk() left.
   void axes(const VecX& x) {
     for (int e = 0; e < eval_count; ++e) {
       const int j = eval[e];
       const int d0 = dof_begin[j];
       if (d0 < 0) continue;
-      const Q& g = gref[j];
+      const int p = parent[j];
+      const Q g = p < 0 ? ref[j] : Q(frame[p] * ref[j]);
       switch (static_cast<DofType>(type[j])) {
         case DofType::hinge:
           omega[d0] = Mth::rotate(g, axis0[j]);
@@ -764,7 +780,7 @@ struct FbikKernel {
 
   // Analytic Jacobian of the residual rows at the current FK (after residual() and axes()).
   void jacobian(const FullBodyIK& job, MatR& out) {
-    out.topLeftCorner(rows, dofs).setZero();
+    out.topLeftCorner(rows, dofs4).setZero();
     const int nc = static_cast<int>(job.constraints.size());
     for (int i = 0; i < nc; ++i) {
       const int row = con_row[i];
@@ -866,6 +882,7 @@ struct FbikKernel {
 
   // Finite-difference Jacobian (restores the FK at x at the end). central: two-sided.
   void jacobian_fd(const FullBodyIK& job, VecX& x, S h, bool central, MatR& out) {
+    out.topLeftCorner(rows, dofs4).setZero();
     for (int k = 0; k < dofs; ++k) {
       const S keep = x[k];
       x[k] = keep + h;
