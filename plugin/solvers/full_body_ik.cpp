@@ -321,6 +321,9 @@ void block_product(int ra, int rb, const float* ja, const float* jb, int ld, con
   }
 }
 
+using A4Map = Eigen::Map<const Eigen::Array4f>;
+using A4MapW = Eigen::Map<Eigen::Array4f>;
+
 struct Solve {
   const FullBodyIK& job;
   Kernel& k;
@@ -360,11 +363,23 @@ struct Solve {
     for (int s = 0; s < k.blk_spans[bl]; ++s) f(sp[2 * s], sp[2 * s + 1] - sp[2 * s]);
   }
 
-  // Row i of J times v over the spans of i's block bl.
+  // Row i of m times v over the spans of i's block bl. Spans are whole groups of 4 columns: fixed
+  // 4-wide steps, none of the dynamic-size set-up of a general segment operation.
   float row_dot(const Kernel::MatR& m, int bl, int i, const Eigen::VectorXf& v) const {
-    float sum = 0.0f;
-    each_span(bl, [&](int lo, int n) { sum += m.row(i).segment(lo, n).dot(v.segment(lo, n).transpose()); });
-    return sum;
+    Eigen::Array4f acc = Eigen::Array4f::Zero();
+    const float* row = m.row(i).data();
+    each_span(bl, [&](int lo, int n) {
+      for (int c = lo; c < lo + n; c += 4) acc += A4Map(row + c) * A4Map(v.data() + c);
+    });
+    return acc.sum();
+  }
+  // v += alpha * row i of m over the spans of block bl.
+  void row_axpy(Eigen::VectorXf& v, float alpha, const Kernel::MatR& m, int bl, int i) const {
+    const float* row = m.row(i).data();
+    float* out = v.data();
+    each_span(bl, [&](int lo, int n) {
+      for (int c = lo; c < lo + n; c += 4) A4MapW(out + c) += alpha * A4Map(row + c);
+    });
   }
 
   // Half gradient b = J^T r + D (q - c), and the DOFs frozen at a limit.
@@ -375,7 +390,7 @@ struct Solve {
     for (int bl = 0; bl < k.blocks; ++bl)
       for (int i = k.blk_row[bl]; i < k.blk_row[bl] + k.blk_rows[bl]; ++i) {
         const float ri = k.r[i];
-        each_span(bl, [&](int lo, int n) { k.b.segment(lo, n) += ri * k.J.row(i).segment(lo, n).transpose(); });
+        row_axpy(k.b, ri, k.J, bl, i);
       }
     for (int d = 0; d < dofs; ++d) {
       const float g = b[d];
@@ -398,10 +413,18 @@ struct Solve {
       k.u.head(dofs) = k.ainv.head(dofs).cwiseProduct(k.b.head(dofs));
       for (int bl = 0; bl < k.blocks; ++bl)
         for (int i = k.blk_row[bl]; i < k.blk_row[bl] + k.blk_rows[bl]; ++i) {
+          // Js row and J u = Js b in one pass.
+          const float* jr = k.J.row(i).data();
+          float* jsr = k.Js.row(i).data();
+          Eigen::Array4f acc = Eigen::Array4f::Zero();
           each_span(bl, [&](int lo, int n) {
-            k.Js.row(i).segment(lo, n) = k.J.row(i).segment(lo, n).cwiseProduct(k.ainv.segment(lo, n).transpose());
+            for (int c = lo; c < lo + n; c += 4) {
+              const Eigen::Array4f v = A4Map(jr + c) * A4Map(k.ainv.data() + c);
+              A4MapW(jsr + c) = v;
+              acc += v * A4Map(k.b.data() + c);
+            }
           });
-          k.y[i] = row_dot(k.Js, bl, i, k.b);
+          k.y[i] = acc.sum();
         }
       // Block pairs (a, b <= a): the dot products run over the columns both can move.
       int seg[4 * Kernel::max_spans];
@@ -436,7 +459,7 @@ struct Solve {
       for (int bl = 0; bl < k.blocks; ++bl)
         for (int i = k.blk_row[bl]; i < k.blk_row[bl] + k.blk_rows[bl]; ++i) {
           const float yi = k.y[i];
-          each_span(bl, [&](int lo, int n) { k.dq.segment(lo, n) += yi * k.Js.row(i).segment(lo, n).transpose(); });
+          row_axpy(k.dq, yi, k.Js, bl, i);
         }
     } else {
       // Tall and thin: (J^T J + A) dq = -b directly.
