@@ -566,6 +566,62 @@ TEST_CASE(
   CHECK(test::max_pose_diff(jumped, alone) == 0.0f);
 }
 
+TEST_CASE("FullBodyIK: with the warm start the temporal term still lowers frame-to-frame jitter",
+          "[plugin][full_body_ik_node]") {
+  // One instance over a clip whose right foot jitters by +-1 cm a frame; the left foot's target is
+  // the right foot plus an offset, so the target jitters while the rest of the pose holds still.
+  const Skeleton skeleton = test::legs_skeleton();
+  Clip clip;
+  clip.name = "Walk";
+  clip.timelines.emplace_back();
+  Track jitter;
+  jitter.joint = skeleton.find("foot_r");
+  jitter.node = skeleton.gltf_node[jitter.joint];
+  jitter.path = TrackPath::translation;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> noise(-0.01f, 0.01f);
+  constexpr int frames = 60;
+  for (int f = 0; f < frames; ++f) {
+    clip.timelines[0].push_back(f / 30.0f);
+    jitter.values.insert(jitter.values.end(), {noise(rng), -0.45f + noise(rng), noise(rng)});
+  }
+  clip.tracks.push_back(jitter);
+  clip.end = (frames - 1) / 30.0f;
+  prepare(clip);
+  const std::vector<Clip> clips{clip};
+  const int foot = skeleton.find("foot_l");
+  auto jitter_of = [&](float temporal) {
+    const CompiledGraphPtr graph = test::compile_ok(
+        R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip", "clip": "Walk", "loop": false},
+            "right": {"type": "BoneTransform", "pose": "@clip", "bone": "foot_r"},
+            "target": {"type": "Vec3Add", "a": "@right.position", "b": [0.25, 0.35, 0.1]},
+            "ik": {"type": "FullBodyIK", "pose": "@clip", "bone_1": "foot_l", "target_1": "@target",
+                   "temporal_weight": )" +
+            std::to_string(temporal) + R"(},
+            "out": {"type": "OutputPose", "pose": "@ik"}}})",
+        skeleton, clips, ik_registry());
+    GraphInstance instance(graph);
+    Pose out(skeleton), previous(skeleton);
+    float sum = 0.0f;
+    Vec3 last = Vec3::Zero();
+    for (int f = 0; f < frames; ++f) {
+      instance.evaluate(
+          FrameContext{.time = f / 30.0f, .frame = f, .previous = f == 0 ? nullptr : &previous},
+          out);
+      const Vec3 p = position(out.model[foot]);
+      if (f > 0) sum += (p - last).norm();
+      last = p;
+      previous = out;
+    }
+    return sum / (frames - 1);
+  };
+  const float without = jitter_of(0.0f);
+  const float with = jitter_of(1.0f);
+  INFO("mean foot step without the temporal term " << without << " m, with " << with << " m");
+  CHECK(without > 0.005f);
+  CHECK(with < 0.6f * without);
+}
+
 TEST_CASE("FullBodyIK: frames with the warm start and linked support weights allocate nothing",
           "[plugin][full_body_ik_node]") {
   const Walker& w = walker();
