@@ -725,7 +725,7 @@ struct FbikKernel {
       const S w = con_sqrtw[i];
       switch (con.kind) {
         case ConstraintKind::position: {
-          const V3 p = pos[bone] + frame[bone] * con_local[i];
+          const V3 p = pos[bone] + Mth::rotate(frame[bone], con_local[i]);
           con_point[i] = p;
           const V3 e = L * p + origin - con_target[i];
           errs[i] = e.norm();
@@ -740,7 +740,7 @@ struct FbikKernel {
           break;
         }
         case ConstraintKind::perpendicular: {
-          const V3 v = frame[bone] * con_local[i];
+          const V3 v = Mth::rotate(frame[bone], con_local[i]);
           con_point[i] = v;
           const S e = v.dot(con_target[i]);
           errs[i] = std::abs(e);
@@ -748,7 +748,7 @@ struct FbikKernel {
           break;
         }
         case ConstraintKind::aligned: {
-          const V3 v = frame[bone] * con_local[i];
+          const V3 v = Mth::rotate(frame[bone], con_local[i]);
           con_point[i] = v;
           const V3 e = v - con_target[i];
           errs[i] = e.norm();
@@ -761,11 +761,11 @@ struct FbikKernel {
       V3 com = fixed_com;
       for (int e = 0; e < eval_count; ++e) {
         const int j = eval[e];
-        if (own_mass[j] > S(0)) com += own_mass[j] * (pos[j] + frame[j] * own_point[j]);
+        if (own_mass[j] > S(0)) com += own_mass[j] * (pos[j] + Mth::rotate(frame[j], own_point[j]));
       }
       com /= total_mass;
       V3 sup = V3::Zero();
-      for (int s = 0; s < sup_count; ++s) sup += sup_w[s] * (pos[sup_bone[s]] + frame[sup_bone[s]] * sup_offset[s]);
+      for (int s = 0; s < sup_count; ++s) sup += sup_w[s] * (pos[sup_bone[s]] + Mth::rotate(frame[sup_bone[s]], sup_offset[s]));
       const Eigen::Matrix<S, 2, 1> g = ground * (com - sup);
       balance_error = g.norm();
       out.template segment<2>(balance_row) = balance_sqrtw * g;
@@ -839,13 +839,13 @@ struct FbikKernel {
       const int j = eval[e];
       // The masses rigid with j's frame (folded at setup).
       if (own_mass[j] > S(0)) {
-        acc_m[j] = own_mass[j] * (pos[j] + frame[j] * own_point[j]);
+        acc_m[j] = own_mass[j] * (pos[j] + Mth::rotate(frame[j], own_point[j]));
         acc_mass[j] = own_mass[j];
       }
     }
     for (int s = 0; s < sup_count; ++s) {
       const int bone = sup_bone[s];
-      acc_s[bone] += sup_w[s] * (pos[bone] + frame[bone] * sup_offset[s]);
+      acc_s[bone] += sup_w[s] * (pos[bone] + Mth::rotate(frame[bone], sup_offset[s]));
       acc_w[bone] += sup_w[s];
     }
     for (int e = eval_count - 1; e >= 0; --e) {
