@@ -651,9 +651,11 @@ class FullBodyIKNode final : public SkeletalControl {
       if (bone < 0) continue;
       support_.push_back(
           {bone, field<PinType::vec3>(r, "offset"), field<PinType::float_>(r, "weight")});
+      // Out of range is already reported (the field's range); such a point stays fixed.
       const int k = field<PinType::int_>(r, "weight_pin");
-      support_pin_.push_back(k - 1);
-      if (k > 0) used[k - 1] = true;
+      const bool pinned = k >= 1 && k <= support_pin_count;
+      support_pin_.push_back(pinned ? k - 1 : -1);
+      if (pinned) used[k - 1] = true;
     }
     for (int k = 0; k < support_pin_count; ++k) {
       support_weight_[k] = ctx.input<PinType::float_>(slot("support_weight", k + 1));
