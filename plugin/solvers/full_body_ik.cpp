@@ -1,6 +1,8 @@
 #include "ikg/ik/full_body_ik.h"
 
+#include <bit>
 #include <cstddef>
+#include <cstdint>
 #include <random>
 
 #include "full_body_ik_kernel.h"
@@ -83,43 +85,37 @@ IkStatus validate_joint(const FullBodyJoint& j, int i, int parent) {
   return {};
 }
 
-// x * 0 is 0 for finite x and NaN otherwise: sums of these test many numbers without branches.
-inline float zero_if_finite(const Vec3& v) { return v.x() * 0.0f + v.y() * 0.0f + v.z() * 0.0f; }
-inline float zero_if_finite(const Quat& q) { return q.x() * 0.0f + q.y() * 0.0f + q.z() * 0.0f + q.w() * 0.0f; }
+// Finiteness from the exponent bits: independent integer tests, so a screen over a whole skeleton
+// is not one long chain of floating-point adds.
+inline bool fin(float x) { return (std::bit_cast<std::uint32_t>(x) & 0x7f800000u) != 0x7f800000u; }
+inline bool fin(const Vec3& v) { return fin(v.x()) & fin(v.y()) & fin(v.z()); }
+inline bool fin(const Quat& q) { return fin(q.x()) & fin(q.y()) & fin(q.z()) & fin(q.w()); }
 inline bool near_unit(const Quat& q) { return std::abs(q.squaredNorm() - 1.0f) < 2e-3f; }
 
 // True when every local transform is finite with a unit rotation (the rules the per-element loops
 // below check one by one, in the order they report them, when this says no).
 bool locals_ok(std::span<const LocalTransform> locals) {
-  float acc = 0.0f;
-  bool units = true;
-  for (const LocalTransform& t : locals) {
-    acc += zero_if_finite(t.translation) + zero_if_finite(t.rotation) + zero_if_finite(t.scale);
-    units &= near_unit(t.rotation);
-  }
-  return acc == 0.0f && units;
+  bool ok = true;
+  for (const LocalTransform& t : locals)
+    ok &= fin(t.translation) & fin(t.rotation) & fin(t.scale) & near_unit(t.rotation);
+  return ok;
 }
 
 // True when validate_joint() would accept every joint; a quick screen without branches for the
 // common case (ball joints with default settings), the exact checks running only when it fails.
 bool joints_ok(std::span<const FullBodyJoint> joints, std::span<const int> parents) {
-  float acc = 0.0f;
   bool ok = true;
   for (size_t i = 0; i < joints.size(); ++i) {
     const FullBodyJoint& j = joints[i];
-    acc += zero_if_finite(j.axis0) + zero_if_finite(j.axis1) + zero_if_finite(j.reference) + j.stiffness * 0.0f +
-           j.preferred_weight * 0.0f + j.mass * 0.0f + j.preferred[0] * 0.0f + j.preferred[1] * 0.0f +
-           j.preferred[2] * 0.0f;
-    ok &= j.min_angle[0] <= j.max_angle[0];
-    ok &= j.min_angle[1] <= j.max_angle[1];
-    ok &= j.min_angle[2] <= j.max_angle[2];
-    ok &= j.stiffness >= 0.0f;
-    ok &= j.preferred_weight >= 0.0f;
+    ok &= fin(j.axis0) & fin(j.axis1) & fin(j.reference) & fin(j.stiffness) & fin(j.preferred_weight) &
+          fin(j.mass) & fin(j.preferred[0]) & fin(j.preferred[1]) & fin(j.preferred[2]);
+    ok &= (j.min_angle[0] <= j.max_angle[0]) & (j.min_angle[1] <= j.max_angle[1]) & (j.min_angle[2] <= j.max_angle[2]);
+    ok &= (j.stiffness >= 0.0f) & (j.preferred_weight >= 0.0f);
     ok &= !(j.type == DofType::free_root && parents[i] >= 0);
     if (j.has_reference || j.type == DofType::hinge || j.type == DofType::universal)
       ok &= validate_joint(j, static_cast<int>(i), parents[i]).ok();
   }
-  return acc == 0.0f && ok;
+  return ok;
 }
 
 }  // namespace
