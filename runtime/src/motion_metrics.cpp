@@ -47,8 +47,10 @@ Result<MotionMetrics> compute_motion_metrics(const MotionMetricsInput& in) {
     return error("source_frames has " + std::to_string(in.source_frames.size()) +
                  " transforms, expected " + std::to_string(in.frames.size()));
   const float normal_norm = in.ground.normal.norm();
-  if (!(normal_norm > 0.0f) || !std::isfinite(normal_norm)) return error("ground normal is zero");
-  const Vec3 normal = in.ground.normal / normal_norm;
+  if (!in.surface && (!(normal_norm > 0.0f) || !std::isfinite(normal_norm)))
+    return error("ground normal is zero");
+  // On a surface, up is +Y and heights are vertical, as Ground::height_above measures them.
+  const Vec3 normal = in.surface ? Vec3::UnitY() : Vec3(in.ground.normal / normal_norm);
   for (std::size_t i = 0; i < in.feet.size(); ++i) {
     if (in.feet[i].points.empty()) return error("feet[" + std::to_string(i) + "] has no points");
     for (const BonePoint& p : in.feet[i].points)
@@ -88,12 +90,18 @@ Result<MotionMetrics> compute_motion_metrics(const MotionMetricsInput& in) {
   auto origin = [&](int f, int joint) -> Vec3 {
     return model[idx(f) * idx(joints) + idx(joint)].block<3, 1>(0, 3);
   };
-  auto height = [&](const Vec3& p) { return normal.dot(p) - in.ground.height; };
   const float t0 = n > 0 ? in.times[0] : 0.0f;
   // Ground-frame position, horizontal part only (the component along the normal is removed).
   auto ground_horizontal = [&](int f, const Vec3& p) -> Vec3 {
     const Vec3 g = p - in.ground.velocity * (in.times[idx(f)] - t0);
     return g - normal * normal.dot(g);
+  };
+  // Height above the ground at frame f. A surface is sampled below the ground-frame position;
+  // the ground frame moves along the ground only (the velocity's Y is not a rising treadmill).
+  auto height = [&](int f, const Vec3& p) {
+    if (!in.surface) return normal.dot(p) - in.ground.height;
+    const Vec3 g = ground_horizontal(f, p);
+    return p.y() - in.surface->height_at(g.x(), g.z());
   };
 
   // Contacts: merge a looping contact's two parts, then skate and float.
@@ -119,7 +127,7 @@ Result<MotionMetrics> compute_motion_metrics(const MotionMetricsInput& in) {
     Vec3 previous = ground_horizontal(c.first, point_at(c.first, p));
     for (int f = c.first; f <= c.last; ++f) {
       const Vec3 pos = point_at(f, p);
-      m.max_float = std::max(m.max_float, height(pos));
+      m.max_float = std::max(m.max_float, height(f, pos));
       const Vec3 g = ground_horizontal(f, pos);
       if (f > c.first) m.skate += (g - previous).norm();
       previous = g;
@@ -147,7 +155,7 @@ Result<MotionMetrics> compute_motion_metrics(const MotionMetricsInput& in) {
   for (int f = 0; f < n; ++f)
     for (const MetricsFoot& foot : in.feet)
       for (const BonePoint& p : foot.points) {
-        const float depth = -height(point_at(f, p));
+        const float depth = -height(f, point_at(f, p));
         if (depth > out.max_penetration) {
           out.max_penetration = depth;
           out.max_penetration_frame = f;

@@ -1,8 +1,9 @@
 // Motion-quality metrics on constructed motions whose answers are known analytically.
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -186,6 +187,131 @@ TEST_CASE("penetration and float against the ground plane", "[runtime][metrics]"
     CHECK(m.max_penetration_frame == -1);
     CHECK(m.max_float == Approx(1.1).epsilon(1e-5));
   }
+}
+
+// A heightfield of `columns` x `rows` texels over [origin, origin + size], heights from `height`.
+Ground heightfield(int columns, int rows, Vec2 origin, Vec2 size, float (*height)(float, float)) {
+  Heightfield field;
+  field.width = columns;
+  field.height = rows;
+  field.origin = origin;
+  field.size = size;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < columns; ++c)
+      field.heights.push_back(height(origin.x() + size.x() * float(c) / float(columns - 1),
+                                     origin.y() + size.y() * float(r) / float(rows - 1)));
+  auto ground = Ground::heightfield(std::move(field));
+  REQUIRE(ground.ok());
+  return *ground;
+}
+
+TEST_CASE("penetration and float against a heightfield surface", "[runtime][metrics]") {
+  // A 10 degree ramp up along +x: exact under bilinear sampling (heights linear in x).
+  const float slope = std::tan(10.0f * 3.14159265f / 180.0f);
+  static float s_slope;
+  s_slope = slope;
+  const Ground ramp =
+      heightfield(5, 2, Vec2(-1, -1), Vec2(4, 2), [](float x, float) { return s_slope * x; });
+  FootRig rig(9);
+  rig.input.surface = &ramp;
+  rig.input.contacts = {{0, 0, 8}};
+
+  SECTION("a foot walking up the ramp on its surface: no penetration, no float, skate horizontal") {
+    for (int f = 0; f < rig.n; ++f) {
+      const float x = 0.25f * float(f);
+      rig.place_foot(f, Vec3(x, slope * x, 0));
+    }
+    const MotionMetrics m = rig.metrics();
+    CHECK(m.max_penetration == Approx(0.0).margin(1e-6));
+    CHECK(m.max_float == Approx(0.0).margin(1e-6));
+    CHECK(m.total_skate == Approx(0.25 * 8).epsilon(1e-5));  // along x, not along the slope
+  }
+  SECTION("a foot on flat ground y = 0 walking into the ramp penetrates it") {
+    for (int f = 0; f < rig.n; ++f) rig.place_foot(f, Vec3(0.25f * float(f), 0, 0));
+    const MotionMetrics m = rig.metrics();
+    CHECK(m.max_penetration == Approx(slope * 2.0).epsilon(1e-5));
+    CHECK(m.max_penetration_frame == 8);
+    // The same motion against the plane y = 0 (no surface) neither penetrates nor floats.
+    rig.input.surface = nullptr;
+    const MotionMetrics flat = rig.metrics();
+    CHECK(flat.max_penetration == 0.0f);
+    CHECK(flat.max_float == Approx(0.0).margin(1e-6));
+  }
+  SECTION(
+      "an in-place foot over a moving ground frame samples the ground where it is in that frame") {
+    // The ground frame travels at -1 m/s along x: at time t the foot stands over x = t of the ramp.
+    rig.input.ground.velocity = Vec3(-1.0f, 0.5f, 0);  // the Y part is ignored
+    for (int f = 0; f < rig.n; ++f)
+      rig.place_foot(f, Vec3(0, slope * rig.times[std::size_t(f)] + 0.01f, 0));
+    const MotionMetrics m = rig.metrics();
+    CHECK(m.max_penetration == Approx(0.0).margin(1e-6));
+    CHECK(m.max_float == Approx(0.01).epsilon(1e-4));
+  }
+}
+
+TEST_CASE("a surface's heights: random heightfields and feet at known heights above them",
+          "[runtime][metrics]") {
+  // Property: a foot placed d_f above the surface below its ground-frame position gives
+  // penetration max(-d_f) and float max(d_f) over the contact, whatever the field and the motion.
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
+  for (int trial = 0; trial < 50; ++trial) {
+    CAPTURE(trial);
+    Heightfield field;
+    field.width = 2 + int(rng() % 6);
+    field.height = 2 + int(rng() % 6);
+    field.origin = Vec2(unit(rng), unit(rng));
+    field.size = Vec2(1.0f + 2.0f * std::abs(unit(rng)), 1.0f + 2.0f * std::abs(unit(rng)));
+    field.scale = 0.5f;
+    for (int i = 0; i < field.width * field.height; ++i) field.heights.push_back(unit(rng));
+    auto ground = Ground::heightfield(field);
+    REQUIRE(ground.ok());
+
+    FootRig rig(12);
+    rig.input.surface = &*ground;
+    rig.input.ground.velocity = Vec3(unit(rng), 0, unit(rng));
+    rig.input.contacts = {{0, 2, 9}};
+    float deepest = 0.0f, highest = 0.0f;
+    for (int f = 0; f < rig.n; ++f) {
+      const float t = rig.times[std::size_t(f)];
+      // Anywhere, including outside the field (its border extends flat).
+      const Vec3 in_ground_frame(2.0f * unit(rng), 0, 2.0f * unit(rng));
+      const float d = 0.1f * unit(rng);
+      const Vec3 p = in_ground_frame + rig.input.ground.velocity * t;
+      rig.place_foot(
+          f, Vec3(p.x(), ground->height_at(in_ground_frame.x(), in_ground_frame.z()) + d, p.z()));
+      deepest = std::max(deepest, -d);
+      if (f >= 2 && f <= 9) highest = std::max(highest, d);
+    }
+    const MotionMetrics m = rig.metrics();
+    CHECK(m.max_penetration == Approx(deepest).margin(2e-6));
+    CHECK(m.max_float == Approx(highest).margin(2e-6));
+  }
+}
+
+TEST_CASE("a plane surface measures vertical heights, as Ground does", "[runtime][metrics]") {
+  FootRig rig(4);
+  for (int f = 0; f < rig.n; ++f)
+    rig.place_foot(f, Vec3(0.3f * float(f), 0.05f - 0.1f * float(f), 0));
+  rig.input.contacts = {{0, 0, 3}};
+  const Ground level = Ground::plane(0.02f, Vec3::UnitY());
+  rig.input.surface = &level;
+  rig.input.ground.normal = Vec3::Zero();  // not used with a surface: no error
+  const MotionMetrics on_surface = rig.metrics();
+  rig.input.surface = nullptr;
+  rig.input.ground.normal = Vec3::UnitY();
+  rig.input.ground.height = 0.02f;
+  const MotionMetrics on_plane = rig.metrics();
+  CHECK(on_surface.max_penetration == Approx(on_plane.max_penetration).margin(1e-7));
+  CHECK(on_surface.max_penetration == Approx(0.27).epsilon(1e-5));
+  CHECK(on_surface.max_float == Approx(on_plane.max_float).margin(1e-7));
+  CHECK(on_surface.total_skate == on_plane.total_skate);
+
+  // A tilted plane: heights are vertical (Ground::height_above), not along the normal.
+  const Ground tilted = Ground::plane(0.0f, Vec3(-1, 1, 0));  // y = x
+  rig.input.surface = &tilted;
+  const MotionMetrics m = rig.metrics();
+  CHECK(m.max_penetration == Approx(0.9 + 0.25).epsilon(1e-5));  // frame 3: y = -0.25, x = 0.9
 }
 
 TEST_CASE("target error: distance of a bone point to its goal", "[runtime][metrics]") {

@@ -10,6 +10,14 @@
 #include <vector>
 
 #include "html_report.h"
+#include "ikg/graph/baker.h"
+#include "ikg/graph/compiler.h"
+#include "ikg/graph/graph_file.h"
+#include "ikg/graph/plugin_loader.h"
+#include "ikg/graph/registry.h"
+#include "ikg/graph/skeletal_control.h"
+#include "ikg/runtime/exr.h"
+#include "ikg/runtime/gltf.h"
 #include "quality_report.h"
 #include "support/test_support.h"
 
@@ -169,6 +177,216 @@ TEST_CASE("quality report: a fixed slide shows as skate before and none after",
   CHECK(count(table, "\n") <= 14);  // short
   CHECK(table.find("skate, total") != std::string::npos);
   CHECK(table.find("foot_l, foot_r (--feet)") != std::string::npos);
+}
+
+namespace {
+
+// A ramp rising 0.2 m per metre along +x, over x, z in [-1, 1].
+Ground ramp() {
+  Heightfield h;
+  h.width = 2;
+  h.height = 2;
+  h.origin = Vec2(-1, -1);
+  h.size = Vec2(2, 2);
+  h.heights = {-0.2f, 0.2f, -0.2f, 0.2f};
+  auto g = Ground::heightfield(std::move(h));
+  REQUIRE(g.ok());
+  return *g;
+}
+
+// The motion with every foot (and, through it, its toe) lifted by the ramp under its ankle: what
+// foot planting on the ramp makes of a clip made on flat ground.
+Motion lifted(const Skeleton& s, const Motion& m, const Ground& g) {
+  Motion out = m;
+  const int joints = s.joint_count();
+  for (std::size_t f = 0; f < m.times.size(); ++f)
+    for (int j : {1, 3}) {
+      Vec3& t = out.frames[f * joints + j].translation;  // the feet hang from the root at 0
+      t.y() += g.height_at(t.x(), t.z());
+    }
+  return out;
+}
+
+// A pass-through pose node that reports a ground, as a FootPlant or Ground node does.
+class TerrainProbe final : public SkeletalControl {
+ public:
+  static const NodeDescriptor& descriptor() {
+    static const NodeDescriptor d{.type = "TerrainProbe",
+                                  .category = "Test",
+                                  .doc = "Test node: reports a ramp as its ground",
+                                  .inputs = input_pins({}),
+                                  .outputs = output_pins({})};
+    return d;
+  }
+  const Ground* ground() const override { return &ground_; }
+
+ protected:
+  void compile_control(NodeCompileContext&) override {}
+  const char* can_evaluate(EvalContext&, GraphPose&, NodeState*) const noexcept override {
+    return "only reports a ground";
+  }
+  void solve(EvalContext&, PoseEdit&, NodeState*) const noexcept override {}
+
+ private:
+  Ground ground_ = ramp();
+};
+
+}  // namespace
+
+TEST_CASE("quality report: heights on a heightfield, given or reported by a node of the graph",
+          "[tools][quality]") {
+  const Skeleton s = two_feet();
+  const Ground g = ramp();
+  const Motion source = step_in_place(s, 0.0f);
+  const Motion baked = lifted(s, source, g);
+  auto feet = cli::parse_feet("foot_l:toe_l,foot_r:toe_r", s, "feet");
+  REQUIRE(feet.ok());
+  cli::QualityInput in;
+  in.skeleton = &s;
+  in.times = source.times;
+  in.source_frames = source.frames;
+  in.baked_frames = baked.frames;
+  in.feet = *feet;
+
+  SECTION("without a surface: the plane y = 0, where the lifted clip floats and penetrates") {
+    auto r = cli::compute_quality_report(in);
+    REQUIRE(r.ok());
+    CHECK_FALSE(r->surface);
+    CHECK(r->baked.max_penetration == Approx(0.01).epsilon(1e-4));  // right toe: 0.01 - 0.02
+    CHECK(r->baked.max_float == Approx(0.02).epsilon(1e-4));        // left ankle: 0.05 + 0.02
+  }
+  SECTION("a given surface: the lifted clip stands on it, the source is measured on it too") {
+    in.surface = &g;
+    in.surface_label = "the spec's";
+    auto r = cli::compute_quality_report(in);
+    REQUIRE(r.ok());
+    REQUIRE(r->surface);
+    CHECK(r->ground_from == "the spec's heightfield 2 x 2");
+    CHECK(r->baked.max_penetration == Approx(0.0).margin(1e-6));
+    CHECK(r->baked.max_float == Approx(0.0).margin(1e-6));
+    // The source on the ramp: the left toe (at x = 0.1, 0.01 up) is 1 cm inside it, the right
+    // ankle (x = -0.1) 2 cm above its planted height.
+    CHECK(r->source.max_penetration == Approx(0.01).epsilon(1e-4));
+    CHECK(r->source.max_float == Approx(0.02).epsilon(1e-4));
+    // Planted heights stay those on the source's own flat ground; plots are above the ramp.
+    CHECK(r->planted_height[0] == Approx(0.05f));
+    CHECK(r->series[0].baked_height[0] == Approx(0.05f));
+    CHECK(r->series[0].source_height[0] == Approx(0.03f));
+    const auto j = cli::quality_json(*r, s);
+    CHECK(j["ground"]["surface"]["kind"] == "heightfield");
+    CHECK(j["ground"]["surface"]["width"] == 2);
+    CHECK(cli::quality_table(*r, s).find("; ground: the spec's heightfield 2 x 2") !=
+          std::string::npos);
+  }
+  SECTION("the ground a node of the graph reports (Node::ground())") {
+    NodeRegistry registry;
+    register_core_nodes(registry);
+    REQUIRE(registry.add<TerrainProbe>("tests").ok());
+    Clip clip;
+    clip.name = "Step";
+    clip.end = 1.0f;
+    const std::vector<Clip> clips{clip};
+    auto file = parse_graph(R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip"},
+        "terrain": {"type": "TerrainProbe", "pose": "@clip"},
+        "out": {"type": "OutputPose", "pose": "@terrain"}}})",
+                            "terrain_probe.json");
+    REQUIRE(file.ok());
+    auto graph = compile(*file, CompileTarget{&s, clips, 0}, registry);
+    INFO((graph ? std::string() : graph.error().message));
+    REQUIRE(graph.ok());
+    in.graph = graph->get();
+    auto r = cli::compute_quality_report(in);
+    REQUIRE(r.ok());
+    REQUIRE(r->surface);
+    CHECK(r->ground_from == "TerrainProbe node \"terrain\" heightfield 2 x 2");
+    CHECK(r->baked.max_penetration == Approx(0.0).margin(1e-6));
+    CHECK(r->baked.max_float == Approx(0.0).margin(1e-6));
+    CHECK(r->source.max_penetration == Approx(0.01).epsilon(1e-4));
+  }
+}
+
+namespace {
+
+// The walker baked by a terrain sample graph and measured on the terrain it plants it on
+// (terrain.exr, read here as the graph reads it, with the graph's ground_origin_z), and on the
+// plane y = 0.
+struct TerrainBake {
+  cli::QualityReport on_terrain, on_plane;
+};
+
+TerrainBake bake_on_terrain(const std::string& name) {
+  const fs::path samples = IKG_SAMPLE_DIR;
+  static NodeRegistry registry;
+  static PluginSet plugins;
+  if (registry.types().empty()) {
+    register_core_nodes(registry);
+    auto loaded = load_plugins({}, fs::path(IKGRAPH_EXE).parent_path(), registry);
+    INFO((loaded ? std::string() : loaded.error().message));
+    REQUIRE(loaded.ok());
+    plugins = std::move(*loaded);
+  }
+  auto document = load_gltf(samples / "walker.glb");
+  REQUIRE(document.ok());
+  const Skeleton& skeleton = document->skeletons[0];
+  std::vector<Clip> clips;
+  for (const Clip& c : document->clips) clips.push_back(bind(c, skeleton));
+  auto file = load_graph(samples / "graphs" / name);
+  REQUIRE(file.ok());
+  auto field = read_heightfield(samples / "terrain.exr");
+  REQUIRE(field.ok());
+  for (const NodeSpec& node : file->nodes)
+    for (const NodeField& f : node.fields)
+      if (f.key == "ground_origin_z") field->origin.y() = std::stof(f.literal);
+  auto terrain = Ground::heightfield(std::move(*field));
+  REQUIRE(terrain.ok());
+  auto graph = compile(*file, CompileTarget{&skeleton, clips, 0}, registry);
+  INFO((graph ? std::string() : graph.error().message));
+  REQUIRE(graph.ok());
+  const BakeResult baked = bake(*graph, clips[0], BakeOptions{});
+  auto on_terrain = cli::measure_bake(clips[0], **graph, &*file, baked, {}, "--feet", &*terrain);
+  REQUIRE(on_terrain.ok());
+  auto on_plane = cli::measure_bake(clips[0], **graph, &*file, baked, {});
+  REQUIRE(on_plane.ok());
+  return TerrainBake{std::move(on_terrain->report), std::move(on_plane->report)};
+}
+
+const char* const terrain_graphs[] = {"walker_terrain_slope.json", "walker_terrain_steps.json"};
+
+}  // namespace
+
+TEST_CASE("quality report on the terrain sample: planted feet stand on the heightfield",
+          "[tools][quality][terrain]") {
+  for (const char* name : terrain_graphs) {
+    CAPTURE(name);
+    const TerrainBake b = bake_on_terrain(name);
+    const cli::QualityReport& r = b.on_terrain;
+    CHECK(r.ground_from.find("given heightfield") == 0);
+    REQUIRE(r.baked.contacts.size() >= 2);
+    CHECK(cli::max_contact_skate(r.baked) <= 0.001f);
+    // Planted feet keep the source's height above the ground: their float above the terrain is
+    // the source's above its flat ground, and no planted ankle is below its planted height.
+    CHECK(r.baked.max_float == Approx(b.on_plane.source.max_float).margin(0.001));
+    for (const ContactMetrics& c : r.baked.contacts)
+      for (int f = c.first; f <= c.last; ++f)
+        CHECK(r.series[c.foot].baked_height[f] >= r.planted_height[c.foot] - 0.001f);
+    // What the terrain changes: the source walks into the slope and the steps, and on the plane
+    // y = 0 the planted clip floats above it.
+    CHECK(r.source.max_penetration > 0.01f);
+    CHECK(b.on_plane.baked.max_float > 0.02f);
+  }
+}
+
+// Known failure (FootPlant, reported): the last swing of the walker's root-motion clip has no next
+// contact in the clip to ease towards, so it is not lifted with the ground and goes into the
+// slope (17 cm, last frames) and the next step (9 cm). Passes while that holds; when FootPlant
+// lifts it, this fails: then drop the tag.
+TEST_CASE("terrain sample: no foot point goes into the heightfield at any frame (known failure)",
+          "[tools][quality][terrain][!shouldfail]") {
+  for (const char* name : terrain_graphs) {
+    CAPTURE(name);
+    const TerrainBake b = bake_on_terrain(name);
+    CHECK(b.on_terrain.baked.max_penetration <= 0.001f);
+  }
 }
 
 TEST_CASE("quality report: --feet names bones of the skeleton", "[tools][quality]") {

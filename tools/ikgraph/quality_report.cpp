@@ -93,6 +93,30 @@ float height_above(const MetricsGround& g, const Vec3& p) {
   return g.normal.normalized().dot(p) - g.height;
 }
 
+// Height above a surface below the ground-frame position at time t (as compute_motion_metrics
+// measures it).
+float height_above(const Ground& surface, const MetricsGround& g, const Vec3& p, float t) {
+  Vec3 at = p - g.velocity * t;
+  return p.y() - surface.height_at(at.x(), at.z());
+}
+
+// The first live node of the graph that reports a ground, FootPlant nodes first; -1 for none.
+int find_ground_node(const QualityInput& in, int plant_index) {
+  if (!in.graph) return -1;
+  if (plant_index >= 0 && in.graph->nodes()[plant_index].node->ground()) return plant_index;
+  for (int n = 0; n < static_cast<int>(in.graph->nodes().size()); ++n) {
+    const CompiledNode& node = in.graph->nodes()[n];
+    if (node.live() && node.node->ground()) return n;
+  }
+  return -1;
+}
+
+std::string describe(const Ground& g) {
+  if (const Heightfield* h = g.grid())
+    return "heightfield " + std::to_string(h->width) + " x " + std::to_string(h->height);
+  return "plane";
+}
+
 std::vector<Vec3> joint_positions(const Skeleton& skeleton, std::span<const Transform> frames,
                                   int joint) {
   const int joints = skeleton.joint_count();
@@ -291,11 +315,21 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
   }
   const int feet_count = static_cast<int>(r.feet.size());
 
-  // Ground: the FootPlant's plane (its ground_ parameters), else y = 0.
+  // Ground: the FootPlant's plane (its ground_ parameters), else y = 0; heights are measured
+  // against a surface when the caller or the graph has one.
   MetricsGround ground;
   r.ground_from = plant ? plant_name + " ground plane" : "the plane y = 0";
+  if (in.surface) {
+    r.surface = *in.surface;
+    r.ground_from = in.surface_label + " " + describe(*in.surface);
+  } else if (const int n = find_ground_node(in, plant_index); n >= 0) {
+    const CompiledNode& node = in.graph->nodes()[n];
+    r.surface = *node.node->ground();
+    r.ground_from = node.descriptor().type + " node \"" + node.id + "\" " + describe(*r.surface);
+  }
   if (plant) {
-    if (const NodeField* f = field_of(*plant, "ground"); f && f->literal == "\"heightfield\"")
+    if (const NodeField* f = field_of(*plant, "ground");
+        !r.surface && f && f->literal == "\"heightfield\"")
       r.ground_from =
           plant_name + " heightfield: measured against the plane of ground_height instead";
     if (const NodeField* f = field_of(*plant, "ground_height"); f && !f->link) {
@@ -407,6 +441,7 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
   for (const ReportFoot& foot : r.feet)
     if (foot.leg.hip >= 0) m.legs.push_back(foot.leg);
   m.targets = targets;
+  m.surface = r.surface ? &*r.surface : nullptr;
 
   m.frames = in.source_frames;
   m.ground = r.source_ground;
@@ -426,13 +461,22 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
     const std::vector<Vec3> sp = joint_positions(skeleton, in.source_frames, r.feet[k].ankle);
     const std::vector<Vec3> bp = joint_positions(skeleton, in.baked_frames, r.feet[k].ankle);
     FootSeries s;
+    float planted = std::numeric_limits<float>::max();
     for (int f = 0; f < frames; ++f) {
-      s.source_height.push_back(height_above(ground, sp[f]));
-      s.baked_height.push_back(height_above(ground, bp[f]));
+      const float flat = height_above(ground, sp[f]);
+      planted = std::min(planted, flat);
+      if (r.surface) {
+        const float t = in.times[f] - in.times[0];
+        s.source_height.push_back(height_above(*r.surface, r.source_ground, sp[f], t));
+        s.baked_height.push_back(height_above(*r.surface, r.baked_ground, bp[f], t));
+      } else {
+        s.source_height.push_back(flat);
+        s.baked_height.push_back(height_above(ground, bp[f]));
+      }
     }
     s.source_speed = ground_speeds(sp, in.times, r.source_ground, r.looping);
     s.baked_speed = ground_speeds(bp, in.times, r.baked_ground, r.looping);
-    r.planted_height.push_back(*std::min_element(s.source_height.begin(), s.source_height.end()));
+    r.planted_height.push_back(planted);
     r.series.push_back(std::move(s));
   }
   auto planted_float = [&](MotionMetrics& metrics, bool baked_clip) {
@@ -456,7 +500,8 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
 
 Result<MeasuredBake> measure_bake(const Clip& source, const CompiledGraph& graph,
                                   const GraphFile* file, const BakeResult& baked,
-                                  std::vector<ReportFoot> feet, std::string feet_label) {
+                                  std::vector<ReportFoot> feet, std::string feet_label,
+                                  const Ground* surface) {
   const Skeleton& skeleton = graph.skeleton();
   const int joints = skeleton.joint_count();
   const std::vector<float>& times = baked.clip.times;
@@ -478,6 +523,7 @@ Result<MeasuredBake> measure_bake(const Clip& source, const CompiledGraph& graph
   in.baked_frames = baked.clip.frames;
   in.feet = std::move(feet);
   in.feet_label = std::move(feet_label);
+  in.surface = surface;
   auto report = compute_quality_report(in);
   if (!report) return report.error();
   out.report = std::move(*report);
@@ -503,6 +549,21 @@ ojson quality_json(const QualityReport& r, const Skeleton& s) {
   j["ground"] = {{"from", r.ground_from},
                  {"height", r.source_ground.height},
                  {"normal", vec3_json(r.source_ground.normal)}};
+  if (r.surface) {
+    ojson surface = {{"kind", r.surface->grid() ? "heightfield" : "plane"}};
+    if (const Heightfield* h = r.surface->grid()) {
+      surface["width"] = h->width;
+      surface["height"] = h->height;
+      surface["origin"] = {h->origin.x(), h->origin.y()};
+      surface["size"] = {h->size.x(), h->size.y()};
+      surface["scale"] = h->scale;
+      surface["offset"] = h->offset;
+    } else {
+      surface["height"] = r.surface->height_at(0.0f, 0.0f);
+      surface["normal"] = vec3_json(r.surface->normal_at(0.0f, 0.0f));
+    }
+    j["ground"]["surface"] = std::move(surface);
+  }
   j["ground_velocity"] = {{"source", vec3_json(r.source_ground.velocity)},
                           {"baked", vec3_json(r.baked_ground.velocity)},
                           {"source_speed", r.source_ground.velocity.norm()},
@@ -532,7 +593,8 @@ std::string quality_table(const QualityReport& r, const Skeleton& s) {
                     "); " + std::to_string(r.contacts.size()) + " contacts (" + r.contacts_from +
                     "); ground speed " + format("%.3f", r.source_ground.velocity.norm()) +
                     " m/s source, " + format("%.3f", r.baked_ground.velocity.norm()) +
-                    " m/s baked\n";
+                    " m/s baked" + (r.surface ? "; ground: " + r.ground_from : std::string()) +
+                    "\n";
   char line[160];
   std::snprintf(line, sizeof line, "  %-30s %16s %16s\n", "metric", "source", "baked");
   out += line;

@@ -6,6 +6,10 @@
 // is 1, the ground velocity its `ground_velocity` / `output_velocity` outputs); the legs guessed
 // from the skeleton's shape. Without a FootPlant node, contacts are detected on the source clip and
 // the ground velocity is estimated on each clip. Both clips are measured on the same contacts.
+//
+// The ground heights are measured against: the caller's surface, else the ground a live node of the
+// graph reports (Node::ground(): the FootPlant node's first, else a Ground node's), else the
+// FootPlant's plane parameters, else y = 0.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -18,6 +22,7 @@
 #include "ikg/graph/baker.h"
 #include "ikg/graph/graph_file.h"
 #include "ikg/runtime/foot_contacts.h"
+#include "ikg/runtime/ground.h"
 #include "ikg/runtime/motion_metrics.h"
 
 namespace ikg::cli {
@@ -43,6 +48,8 @@ struct QualityInput {
   std::span<const Transform> baked_frames;   // the baked clip, frame-major
   std::vector<ReportFoot> feet;              // given feet (--feet); empty: FootPlant, else guessed
   std::string feet_label = "--feet";         // where given feet come from, for the report
+  const Ground* surface = nullptr;      // the ground to measure on; null: the graph's (see above)
+  std::string surface_label = "given";  // where `surface` comes from, for the report
 };
 
 // A foot's contact point per frame, for plots: height above the ground and horizontal speed in
@@ -56,13 +63,16 @@ struct QualityReport {
   std::string feet_from;      // "--feet", "FootPlant node \"plant\"", "guessed from the skeleton"
   std::string contacts_from;  // "FootPlant node \"plant\" contact_k", "detected on the source"
   std::string velocity_from;  // "FootPlant node ... ground_velocity / output_velocity", "estimated"
-  std::string ground_from;    // the FootPlant's plane, or y = 0
+  std::string ground_from;    // the surface's node, the FootPlant's plane, or y = 0
   std::vector<ReportFoot> feet;
   std::vector<DetectedContact> contacts;  // a wrapping contact has last < first
   bool looping = false;
   MetricsGround source_ground, baked_ground;  // the same plane; velocities per clip
+  // The surface heights were measured against (a copy), or none: the plane of source_ground.
+  std::optional<Ground> surface;
   // The contact point's planted height per foot: its lowest height above the ground in the
-  // source. Float is measured above it (an ankle stands some centimetres above the sole).
+  // source, the plane of source_ground (the ground the source was made on, also under a surface).
+  // Float is measured above it (an ankle stands some centimetres above the sole).
   std::vector<float> planted_height;
   MotionMetrics source, baked;
   std::vector<FootSeries> series;  // per foot
@@ -80,7 +90,8 @@ struct MeasuredBake {
 // skeleton; `file` is the graph's file, for its FootPlant node).
 Result<MeasuredBake> measure_bake(const Clip& source, const CompiledGraph& graph,
                                   const GraphFile* file, const BakeResult& baked,
-                                  std::vector<ReportFoot> feet, std::string feet_label = "--feet");
+                                  std::vector<ReportFoot> feet, std::string feet_label = "--feet",
+                                  const Ground* surface = nullptr);
 
 // The metrics `ikgraph test` can bound and the report prints, by name (snake_case, as in the JSON).
 struct MetricInfo {

@@ -19,6 +19,8 @@
 
 namespace ikg {
 
+class Ground;
+
 // Everything the graph file, the palette (`ikgraph graph nodes`) and the compiler know about a node
 // type, declared once per type (a static in the node's .cpp, returned by T::descriptor()).
 struct NodeDescriptor {
@@ -233,6 +235,10 @@ class Node {
   // Whether the node's output travels where its input loops: it turns an in-place clip into root
   // motion. The baker then keeps the graph's last frame instead of closing the loop seam (bake()).
   virtual bool travels() const { return false; }
+
+  // The ground the node stands feet on (a Ground or FootPlant node's plane or heightfield, as
+  // compiled), or nullptr. Reports measure foot heights against it; it lives as long as the node.
+  virtual const Ground* ground() const { return nullptr; }
 };
 
 // Creates an uncompiled node of one type; a plain function pointer so that plugins can hand

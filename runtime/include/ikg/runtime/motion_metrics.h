@@ -21,6 +21,7 @@
 #include <span>
 #include <vector>
 
+#include "ikg/runtime/ground.h"
 #include "ikg/runtime/result.h"
 #include "ikg/runtime/skeleton.h"
 
@@ -81,6 +82,12 @@ struct MotionMetricsInput {
   bool looping = false;  // see the header comment
 
   MetricsGround ground;
+  // The surface the feet stand on (a plane or a heightfield), or null for ground's plane. When
+  // set, a point's height (penetration, float) is p.y - surface->height_at(g.x, g.z), the
+  // surface sampled below its ground-frame position g = p - velocity * (t - times.front()), and
+  // horizontal is the XZ plane: ground.height and ground.normal are not used, ground.velocity is
+  // (its Y component ignored). Not owned.
+  const Ground* surface = nullptr;
   std::vector<MetricsFoot> feet;
   std::vector<FootContact> contacts;
   std::vector<MetricsLeg> legs;
