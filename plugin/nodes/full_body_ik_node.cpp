@@ -466,10 +466,6 @@ class FullBodyIKNode final : public SkeletalControl {
     }
     // previous is the start only with a warm start; otherwise it only feeds the temporal term.
     job.settings.warm_start = warm;
-    // A warm start is near the solution, where the undamped (Gauss-Newton) step is right; the
-    // default initial damping (1e-2, far above desired_weight) would also freeze the redundant
-    // DOFs where the previous correction left them (figures in docs/full-body-ik.md).
-    job.settings.damping = warm ? settings_.damping_min : settings_.damping;
     job.desired_weight = ctx.in(desired_);
     job.temporal_weight = job.previous.empty() ? 0.0f : temporal;
     const float strength = support_strength(ctx, s);
@@ -489,6 +485,20 @@ class FullBodyIKNode final : public SkeletalControl {
       a.target_ms = ctx.in(slot.align_to);
       a.weight = ctx.in(slot.align_weight);
       a.enabled = a.weight > 0.0f;
+    }
+    // A warm start is near the solution, where the Gauss-Newton step is right: the default initial
+    // damping (1e-2, far above desired_weight) would freeze the redundant DOFs where the carried
+    // correction left them. Damping is relative to the goals' weights (J^T J scales with them), so
+    // the warm start's is 3e-6 of the heaviest goal: much lower loses the float small system's
+    // precision under heavy goals (weight 1000 at 1e-6 absolute: 4.5x the iterations). Figures
+    // in docs/full-body-ik.md.
+    if (warm) {
+      float heaviest = job.balance.weight;
+      for (const FullBodyConstraint& c : s.constraints)
+        if (c.enabled) heaviest = std::max(heaviest, c.weight);
+      job.settings.damping = std::clamp(3e-6f * heaviest, settings_.damping_min, settings_.damping);
+    } else {
+      job.settings.damping = settings_.damping;
     }
     const IkStatus status = job.validate();
     return status ? nullptr : status.message;
