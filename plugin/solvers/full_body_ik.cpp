@@ -212,23 +212,19 @@ IkStatus FullBodyIK::validate() const {
 namespace {
 
 // In-place LDL^T factorisation of the m x m symmetric matrix whose lower triangle is stored
-// column-major at a (element (i, j), i >= j, at a[j * ld + i]), then the solve of a x = x. The
-// small systems (12-20 rows) are latency-bound, so: no square roots (LDL^T rather than Cholesky),
-// right-looking updates (independent axpys along contiguous columns, the next diagonal first) and
-// the back substitution adding the term it waits for last. M > 0: the size is M at compile time
-// (loops unrolled, no mispredicted loop exits), the caller having padded the system to M with
-// identity rows, which changes nothing in the first m (their products with the zeros are exact).
-// Returns false when the matrix is not positive definite (the step is then rejected).
-template <int M>
-bool ldlt_solve(float* a, int ld, int m_dynamic, float* x) {
-  const int m = M > 0 ? M : m_dynamic;
-  float dinv[M > 0 ? M : 1];
+// column-major at a (element (i, j), i >= j, at a[j * ld + i]), then the solve of a x = x. No
+// square roots (LDL^T rather than Cholesky); right-looking, so each column's update of the
+// trailing columns is a run of independent axpys along contiguous memory and the next pivot waits
+// only for its own; the back substitution adds the term it waits for last. (Measured on the 12-
+// and 18-row systems: faster than padded, fully unrolled fixed-size variants and than Eigen's
+// fixed-size LLT.) Returns false when the matrix is not positive definite (the step is then
+// rejected).
+bool solve_small_system(float* a, int ld, int m, float* x) {
   for (int j = 0; j < m; ++j) {
     float* cj = a + static_cast<std::ptrdiff_t>(j) * ld;
     const float d = cj[j];
     if (!(d > 0.0f)) return false;
     const float di = 1.0f / d;
-    if constexpr (M > 0) dinv[j] = di;
     cj[j] = di;  // kept for the solve
     for (int c = j + 1; c < m; ++c) {
       float* cc = a + static_cast<std::ptrdiff_t>(c) * ld;
@@ -242,12 +238,7 @@ bool ldlt_solve(float* a, int ld, int m_dynamic, float* x) {
     const float z = x[j];
     for (int i = j + 1; i < m; ++i) x[i] -= cj[i] * z;
   }
-  for (int j = 0; j < m; ++j) {  // D^-1
-    if constexpr (M > 0)
-      x[j] *= dinv[j];
-    else
-      x[j] *= a[static_cast<std::ptrdiff_t>(j) * ld + j];
-  }
+  for (int j = 0; j < m; ++j) x[j] *= a[static_cast<std::ptrdiff_t>(j) * ld + j];  // D^-1
   for (int i = m - 1; i >= 0; --i) {  // L^T x = z (unit diagonal)
     const float* ci = a + static_cast<std::ptrdiff_t>(i) * ld;
     float s = x[i];
@@ -255,29 +246,6 @@ bool ldlt_solve(float* a, int ld, int m_dynamic, float* x) {
     x[i] = s;
   }
   return true;
-}
-
-// Pads the m x m system at a (layout as ldlt_solve) with identity rows to the next multiple of 4
-// up to 32 and solves it with the unrolled factorisation; larger ones in place as they are. ld
-// must be at least that multiple.
-bool solve_small_system(float* a, int ld, int m, float* x) {
-  const int m4 = (m + 3) & ~3;
-  if (m4 > 32) return ldlt_solve<0>(a, ld, m, x);
-  for (int j = 0; j < m4; ++j) {
-    float* cj = a + static_cast<std::ptrdiff_t>(j) * ld;
-    for (int i = std::max(j, m); i < m4; ++i) cj[i] = i == j ? 1.0f : 0.0f;
-  }
-  for (int i = m; i < m4; ++i) x[i] = 0.0f;
-  switch (m4) {
-    case 4: return ldlt_solve<4>(a, ld, m, x);
-    case 8: return ldlt_solve<8>(a, ld, m, x);
-    case 12: return ldlt_solve<12>(a, ld, m, x);
-    case 16: return ldlt_solve<16>(a, ld, m, x);
-    case 20: return ldlt_solve<20>(a, ld, m, x);
-    case 24: return ldlt_solve<24>(a, ld, m, x);
-    case 28: return ldlt_solve<28>(a, ld, m, x);
-    default: return ldlt_solve<32>(a, ld, m, x);
-  }
 }
 
 // Rows i < RA of ja and j < RB of jb (row-major, stride ld) dotted over the column segments
