@@ -461,11 +461,13 @@ struct Solve {
   float trial(float s, const Eigen::VectorXf& dir) {
     for (int d = 0; d < dofs; ++d) k.q_trial[d] = std::clamp(k.q[d] + s * dir[d], k.lo[d], k.hi[d]);
     k.fk(k.q_trial);
+    k.fk_at_q = false;
     const float rr = k.residual(job, k.r_trial, k.con_error_trial);
     return rr + k.prior(k.q_trial);
   }
 
   void accept(float f_trial, float& f) {
+    k.fk_at_q = true;
     k.q.head(dofs) = k.q_trial.head(dofs);
     k.r.swap(k.r_trial);
     std::swap(k.con_error, k.con_error_trial);
@@ -568,6 +570,7 @@ IkStatus FullBodyIK::run(FullBodyResult& result) const {
   float f = 0.0f;
   if (k.dofs > 0 && k.rows > 0) {
     k.fk(k.q);
+    k.fk_at_q = true;
     f = k.residual(*this, k.r, k.con_error) + k.prior(k.q);
     Solve solve{*this, k, k.rows, k.dofs};
     result.stop = solve.run(result.iterations, f);
@@ -598,7 +601,9 @@ IkStatus FullBodyIK::run(FullBodyResult& result) const {
     LocalTransform t = locals[i];
     const int d0 = k.dof_begin[i];
     if (d0 >= 0) {
-      t.rotation = detail::positive_w(k.local_rotation(i, k.q).normalized());
+      // The last FK's local rotation when it was at the output's q (the usual end: an accepted
+      // step), else computed again.
+      t.rotation = detail::positive_w((k.fk_at_q ? k.local_rot[i] : k.local_rotation(i, k.q)).normalized());
       if (k.parent[i] < 0 && static_cast<DofType>(k.type[i]) == DofType::free_root)
         t.translation += Vec3(k.q[d0], k.q[d0 + 1], k.q[d0 + 2]);
     }

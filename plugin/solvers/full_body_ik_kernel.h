@@ -175,6 +175,8 @@ struct FbikKernel {
   std::vector<V3> scale;             // accumulated scale
   std::vector<V3> root_translation;  // incoming translation of roots
   std::vector<Q> frame;              // root-space rotation
+  std::vector<Q> local_rot;          // solved local rotation at the last fk() (not normalised)
+  bool fk_at_q = false;              // the last fk() was at q (set by the solver)
   std::vector<V3> pos;               // root-space position
   std::vector<unsigned char> res_identity;  // Res is the identity (no reference): skipped in fk()
   std::vector<S> jl_b, jl_c;         // ball joints at the last fk(): left Jacobian coefficients
@@ -261,6 +263,7 @@ struct FbikKernel {
     scale.assign(n, V3::Ones());
     root_translation.assign(n, V3::Zero());
     frame.assign(n, Q::Identity());
+    local_rot.assign(n, Q::Identity());
     pos.assign(n, V3::Zero());
     res_identity.assign(n, 1);
     jl_b.assign(n, S(0.5));
@@ -365,6 +368,7 @@ struct FbikKernel {
       root_rotation = Q(rr).normalized();
     }
     const bool with_balance = job.balance.weight > 0.0f;
+    fk_at_q = false;
 
     // Rotations and DOF settings are read below for the joints that need them only (the solved
     // ones, and every joint for balance): most of a skeleton is not solved.
@@ -670,6 +674,7 @@ struct FbikKernel {
           local = ref[j] * dof_rotation(j, x.data() + d0);
         }
         if (!res_identity[j]) local = local * res[j];
+        local_rot[j] = local;
       }
       frame[j] = p < 0 ? local : Q(frame[p] * local);
       if (p < 0) {
@@ -792,6 +797,33 @@ struct FbikKernel {
       V3 vxn = V3::Zero();
       if (con.kind == ConstraintKind::orientation) jinv = w * Mth::left_jacobian_inverse(pt);
       if (con.kind == ConstraintKind::perpendicular) vxn = w * pt.cross(con_target[i]);
+      if (con.kind == ConstraintKind::position) {  // the common case, without the switch
+        S* r0 = out.row(row).data();
+        S* r1 = out.row(row + 1).data();
+        S* r2 = out.row(row + 2).data();
+        for (int a = con.bone; a >= 0; a = parent[a]) {
+          const int d0 = dof_begin[a];
+          if (d0 < 0) continue;
+          const DofType t = static_cast<DofType>(type[a]);
+          const int nd = dof_count(t);
+          const int rot0 = t == DofType::free_root ? 3 : 0;
+          const V3 wlever = w * (pt - pos[a]);
+          for (int k = 0; k < nd; ++k) {
+            const int col = d0 + k;
+            V3 v;
+            if (k < rot0) {
+              v = w * L.col(k);
+            } else {
+              v = omega[col].cross(wlever);
+              if (!L_identity) v = L * v;
+            }
+            r0[col] = v.x();
+            r1[col] = v.y();
+            r2[col] = v.z();
+          }
+        }
+        continue;
+      }
       const M3 wl = w * L;
       for (int a = con.bone; a >= 0; a = parent[a]) {
         const int d0 = dof_begin[a];
