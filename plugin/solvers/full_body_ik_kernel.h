@@ -185,6 +185,7 @@ struct FbikKernel {
   std::vector<S> own_mass;           // masses rigid with a solved joint's frame
   std::vector<V3> own_point;         // their centroid in that frame
   V3 fixed_com = V3::Zero();         // mass-weighted points rigid with root space
+  std::vector<V3> mass_pt;           // residual(): own_mass times the point, per solved joint
   std::vector<V3> acc_m;             // subtree sums: mass-weighted points (balance)
   std::vector<S> acc_mass;
   std::vector<V3> acc_s;             // support-weighted points
@@ -216,6 +217,7 @@ struct FbikKernel {
   std::vector<int> sup_bone;
   std::vector<V3> sup_offset;
   std::vector<S> sup_w;              // normalised
+  std::vector<V3> sup_pt;            // residual(): weight times the point
   int sup_count = 0;
   S balance_error = S(0);
 
@@ -273,6 +275,7 @@ struct FbikKernel {
     own_mass.assign(n, S(0));
     own_point.assign(n, V3::Zero());
     acc_m.assign(n, V3::Zero());
+    mass_pt.assign(n, V3::Zero());
     acc_mass.assign(n, S(0));
     acc_s.assign(n, V3::Zero());
     acc_w.assign(n, S(0));
@@ -295,6 +298,7 @@ struct FbikKernel {
     sup_bone.assign(static_cast<size_t>(cap_support), -1);
     sup_offset.assign(static_cast<size_t>(cap_support), V3::Zero());
     sup_w.assign(static_cast<size_t>(cap_support), S(0));
+    sup_pt.assign(static_cast<size_t>(cap_support), V3::Zero());
     for (VecX* v : {&r, &r_trial, &r_minus, &y}) v->setZero(cap_rows);
     J.setZero(cap_rows, cap_dofs);
     Js.setZero(cap_rows, cap_dofs);
@@ -641,6 +645,13 @@ struct FbikKernel {
         ns = m;
       }
       blk_spans[b] = ns;
+      // Rows right after a block with the same columns join it (up to 3 rows, the products'
+      // largest block): a foot's two "parallel to the ground" rows become one block.
+      if (b > 0 && blk_row[b - 1] + blk_rows[b - 1] == row && blk_rows[b - 1] + nrows <= 3 &&
+          blk_spans[b - 1] == ns && std::equal(sp, sp + 2 * ns, spans_of(b - 1))) {
+        blk_rows[b - 1] += nrows;
+        --blocks;
+      }
     };
     for (int i = 0; i < nc; ++i) {
       if (con_row[i] < 0) continue;
@@ -766,11 +777,15 @@ struct FbikKernel {
       V3 com = fixed_com;
       for (int e = 0; e < eval_count; ++e) {
         const int j = eval[e];
-        if (own_mass[j] > S(0)) com += own_mass[j] * (pos[j] + Mth::rotate(frame[j], own_point[j]));
+        mass_pt[j] = own_mass[j] > S(0) ? V3(own_mass[j] * (pos[j] + Mth::rotate(frame[j], own_point[j]))) : V3::Zero();
+        com += mass_pt[j];
       }
       com /= total_mass;
       V3 sup = V3::Zero();
-      for (int s = 0; s < sup_count; ++s) sup += sup_w[s] * (pos[sup_bone[s]] + Mth::rotate(frame[sup_bone[s]], sup_offset[s]));
+      for (int s = 0; s < sup_count; ++s) {
+        sup_pt[s] = sup_w[s] * (pos[sup_bone[s]] + Mth::rotate(frame[sup_bone[s]], sup_offset[s]));
+        sup += sup_pt[s];
+      }
       const Eigen::Matrix<S, 2, 1> g = ground * (com - sup);
       balance_error = g.norm();
       out.template segment<2>(balance_row) = balance_sqrtw * g;
@@ -859,25 +874,19 @@ struct FbikKernel {
   }
 
   // Balance rows: subtree sums passed up from the children, then one column per DOF.
+  // Needs the residual() at the current FK (its mass and support points).
   void balance_jacobian(MatR& out) {
     for (int e = 0; e < eval_count; ++e) {
       const int j = eval[e];
-      acc_m[j].setZero();
-      acc_mass[j] = S(0);
+      // The masses rigid with j's frame (folded at setup), as residual() placed them.
+      acc_m[j] = mass_pt[j];
+      acc_mass[j] = own_mass[j];
       acc_s[j].setZero();
       acc_w[j] = S(0);
     }
-    for (int e = 0; e < eval_count; ++e) {
-      const int j = eval[e];
-      // The masses rigid with j's frame (folded at setup).
-      if (own_mass[j] > S(0)) {
-        acc_m[j] = own_mass[j] * (pos[j] + Mth::rotate(frame[j], own_point[j]));
-        acc_mass[j] = own_mass[j];
-      }
-    }
     for (int s = 0; s < sup_count; ++s) {
       const int bone = sup_bone[s];
-      acc_s[bone] += sup_w[s] * (pos[bone] + Mth::rotate(frame[bone], sup_offset[s]));
+      acc_s[bone] += sup_pt[s];
       acc_w[bone] += sup_w[s];
     }
     for (int e = eval_count - 1; e >= 0; --e) {
@@ -901,12 +910,18 @@ struct FbikKernel {
       const S net = acc_mass[a] * inv_m - acc_w[a];
       // d(com - support) = omega x U for rotations about the joint, U below.
       const V3 U = acc_m[a] * inv_m - acc_s[a] - net * pos[a];
+      // g_r . (omega x U) = omega . (U x g_r): two dot products per column.
+      const V3 h0 = U.cross(V3(g.row(0).transpose())), h1 = U.cross(V3(g.row(1).transpose()));
+      S* r0 = out.row(balance_row).data();
+      S* r1 = out.row(balance_row + 1).data();
       for (int k = 0; k < nd; ++k) {
         const int col = d0 + k;
         if (k < rot0) {
-          out.template block<2, 1>(balance_row, col) = g.col(k) * net;
+          r0[col] = g(0, k) * net;
+          r1[col] = g(1, k) * net;
         } else {
-          out.template block<2, 1>(balance_row, col) = g * omega[col].cross(U);
+          r0[col] = omega[col].dot(h0);
+          r1[col] = omega[col].dot(h1);
         }
       }
     }
