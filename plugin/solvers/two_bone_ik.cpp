@@ -1,6 +1,7 @@
 #include "ikg/ik/two_bone_ik.h"
 
 #include <cmath>
+#include <cstddef>
 #include <limits>
 
 #include "solver_math.h"
@@ -20,7 +21,9 @@ namespace {
 using V4 = Eigen::Vector4f;
 
 #if defined(__SSE__) || defined(_M_X64)
-__m128 sse(const V4& v) { return _mm_load_ps(v.data()); }
+__m128 sse(const V4& v) {
+  return _mm_load_ps(v.data());
+}
 V4 eigen(__m128 m) {
   V4 v;
   _mm_store_ps(v.data(), m);
@@ -41,9 +44,10 @@ V4 cross(const V4& a, const V4& b) {
 // c0 * v.x + c1 * v.y + c2 * v.z: a 3x3 matrix (columns c0..c2) times v.
 V4 combine(const V4& c0, const V4& c1, const V4& c2, const V4& v) {
   const __m128 p = sse(v);
-  return eigen(_mm_add_ps(_mm_add_ps(_mm_mul_ps(sse(c0), _mm_shuffle_ps(p, p, _MM_SHUFFLE(0, 0, 0, 0))),
-                                     _mm_mul_ps(sse(c1), _mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1)))),
-                          _mm_mul_ps(sse(c2), _mm_shuffle_ps(p, p, _MM_SHUFFLE(2, 2, 2, 2)))));
+  return eigen(
+      _mm_add_ps(_mm_add_ps(_mm_mul_ps(sse(c0), _mm_shuffle_ps(p, p, _MM_SHUFFLE(0, 0, 0, 0))),
+                            _mm_mul_ps(sse(c1), _mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1)))),
+                 _mm_mul_ps(sse(c2), _mm_shuffle_ps(p, p, _MM_SHUFFLE(2, 2, 2, 2)))));
 }
 // The 3x3 transpose of rows (r0, r1, r2) as columns, w lanes 0.
 void transpose3(const V4& r0, const V4& r1, const V4& r2, V4& c0, V4& c1, V4& c2) {
@@ -53,7 +57,8 @@ void transpose3(const V4& r0, const V4& r1, const V4& r2, V4& c0, V4& c1, V4& c2
   c1 = eigen(b);
   c2 = eigen(c);
 }
-// (|a|^2, |b|^2, |c|^2, |d|^2): four products, one transpose and three adds for four horizontal sums.
+// (|a|^2, |b|^2, |c|^2, |d|^2): four products, one transpose and three adds for four horizontal
+// sums.
 V4 squared_norms(const V4& a, const V4& b, const V4& c, const V4& d) {
   __m128 pa = sse(a), pb = sse(b), pc = sse(c), pd = sse(d);
   pa = _mm_mul_ps(pa, pa);
@@ -64,17 +69,26 @@ V4 squared_norms(const V4& a, const V4& b, const V4& c, const V4& d) {
   return eigen(_mm_add_ps(_mm_add_ps(pa, pb), _mm_add_ps(pc, pd)));
 }
 // Correctly rounded square roots of the four lanes (Eigen's may take the rsqrt estimate).
-V4 sqrt4(const V4& v) { return eigen(_mm_sqrt_ps(sse(v))); }
+V4 sqrt4(const V4& v) {
+  return eigen(_mm_sqrt_ps(sse(v)));
+}
 #else
-V4 sqrt4(const V4& v) { return v.cwiseSqrt(); }
+V4 sqrt4(const V4& v) {
+  return v.cwiseSqrt();
+}
 V4 squared_norms(const V4& a, const V4& b, const V4& c, const V4& d) {
   return V4(a.squaredNorm(), b.squaredNorm(), c.squaredNorm(), d.squaredNorm());
 }
-V4 v4(const Vec3& v) { return V4(v.x(), v.y(), v.z(), 0.0f); }
-V4 cross(const V4& a, const V4& b) {
-  return V4(a.y() * b.z() - a.z() * b.y(), a.z() * b.x() - a.x() * b.z(), a.x() * b.y() - a.y() * b.x(), 0.0f);
+V4 v4(const Vec3& v) {
+  return V4(v.x(), v.y(), v.z(), 0.0f);
 }
-V4 combine(const V4& c0, const V4& c1, const V4& c2, const V4& v) { return c0 * v.x() + c1 * v.y() + c2 * v.z(); }
+V4 cross(const V4& a, const V4& b) {
+  return V4(a.y() * b.z() - a.z() * b.y(), a.z() * b.x() - a.x() * b.z(),
+            a.x() * b.y() - a.y() * b.x(), 0.0f);
+}
+V4 combine(const V4& c0, const V4& c1, const V4& c2, const V4& v) {
+  return c0 * v.x() + c1 * v.y() + c2 * v.z();
+}
 void transpose3(const V4& r0, const V4& r1, const V4& r2, V4& c0, V4& c1, V4& c2) {
   c0 = V4(r0.x(), r1.x(), r2.x(), 0.0f);
   c1 = V4(r0.y(), r1.y(), r2.y(), 0.0f);
@@ -82,10 +96,14 @@ void transpose3(const V4& r0, const V4& r1, const V4& r2, V4& c0, V4& c1, V4& c2
 }
 #endif
 
-Vec3 v3(const V4& v) { return v.head<3>(); }
+Vec3 v3(const V4& v) {
+  return v.head<3>();
+}
 const V4 xyz_mask(1.0f, 1.0f, 1.0f, 0.0f);
 // q's vector part as a V4 (w lane cleared).
-V4 vec_of(const Quat& q) { return q.coeffs().cwiseProduct(xyz_mask); }
+V4 vec_of(const Quat& q) {
+  return q.coeffs().cwiseProduct(xyz_mask);
+}
 // The quaternion (axis_s, w) for a V4 axis_s (its w lane 0).
 Quat make_quat(float w, const V4& axis_s) {
   Quat q;
@@ -120,7 +138,20 @@ bool perpendicular_unit(const V4& v, const V4& d, float min_sine, V4& out) {
   return true;
 }
 
-V4 any_perpendicular(const V4& v) { return v4(detail::any_perpendicular(v3(v))); }
+// v with its sign flipped when s is negative (or -0), by the sign bit: GCC compiles
+// `v *= s < 0 ? -1 : 1` as a branch, mispredicted half the time on which side a pole lies.
+V4 flip_sign(const V4& v, float s) {
+#if defined(__SSE__) || defined(_M_X64)
+  const __m128 sign = _mm_and_ps(_mm_set1_ps(s), _mm_set1_ps(-0.0f));
+  return eigen(_mm_xor_ps(sse(v), sign));
+#else
+  return std::signbit(s) ? V4(-v) : v;
+#endif
+}
+
+V4 any_perpendicular(const V4& v) {
+  return v4(detail::any_perpendicular(v3(v)));
+}
 
 float smoothstep01(float x) {
   x = detail::clamp01(x);
@@ -161,10 +192,12 @@ V4 cross_sum(const V4& a0, const V4& b0, const V4& a1, const V4& b1, const V4& a
 // turn nears half a turn (1 + trace -> 0; 7% of random turns are past 174 degrees, where the
 // error would grow past ~5 ulps): there the largest of the other three proportional forms is taken
 // (Shepperd's method).
-Quat frame_to_frame(const V4& x0, const V4& y0, const V4& z0, const V4& x1, const V4& y1, const V4& z1) {
-  const float w = 1.0f + (x0.cwiseProduct(x1) + y0.cwiseProduct(y1) + z0.cwiseProduct(z1)).sum();  // 4 cos^2(angle / 2)
+Quat frame_to_frame(const V4& x0, const V4& y0, const V4& z0, const V4& x1, const V4& y1,
+                    const V4& z1) {
+  const float w = 1.0f + (x0.cwiseProduct(x1) + y0.cwiseProduct(y1) + z0.cwiseProduct(z1))
+                             .sum();  // 4 cos^2(angle / 2)
   const V4 vee = cross_sum(x0, x1, y0, y1, z0, z1);
-  V4 q;  // (x, y, z, w), unnormalised
+  V4 q;             // (x, y, z, w), unnormalised
   if (w > 0.01f) {  // turns up to ~174 degrees: |q| = 2 sqrt(w), rounding amplified at most ~5x
     q = vee + V4(0.0f, 0.0f, 0.0f, w);
   } else {
@@ -173,7 +206,8 @@ Quat frame_to_frame(const V4& x0, const V4& y0, const V4& z0, const V4& x1, cons
     const V4 m1 = x1 * x0.y() + y1 * y0.y() + z1 * z0.y();
     const V4 m2 = x1 * x0.z() + y1 * y0.z() + z1 * z0.z();
     // 4 q_i q for the largest of x, y, z (diagonal terms 1 + 2 R_ii - trace R).
-    const float dx = m0.x() - m1.y() - m2.z(), dy = m1.y() - m0.x() - m2.z(), dz = m2.z() - m0.x() - m1.y();
+    const float dx = m0.x() - m1.y() - m2.z(), dy = m1.y() - m0.x() - m2.z(),
+                dz = m2.z() - m0.x() - m1.y();
     if (dx >= dy && dx >= dz) {
       q = V4(1.0f + dx, m0.y() + m1.x(), m2.x() + m0.z(), vee.x());
     } else if (dy >= dz) {
@@ -213,40 +247,70 @@ Triangle solve_triangle(float l1, float l2, float d) {
   const float inv = 0.5f / (a * b * c);
   const float inv_bend = inv * c, inv_root = inv * b;
   const float sn = area4 * unit * unit;
-  return {(c * c - a * a - b * b) * inv_bend, sn * inv_bend, (a * a + c * c - b * b) * inv_root, sn * inv_root};
+  return {(c * c - a * a - b * b) * inv_bend, sn * inv_bend, (a * a + c * c - b * b) * inv_root,
+          sn * inv_root};
+}
+
+// The same triangle from the sides in units of the reach, a and b, the squared third side c2 and
+// 1 / c (run() has both from the target's squared distance and its reciprocal square root, so the
+// triangle does not wait for a square root of the distance). Heron's product in squares,
+// ((a + b)^2 - c^2) (c^2 - (a - b)^2), keeps the sines accurate near either limit: each factor is
+// a difference of nearby squares, as accurate as the differences of the sides.
+Triangle solve_triangle_squared(float a, float b, float c2, float inv_c) {
+  const float sum = a + b, diff = a - b;
+  c2 = std::max(c2, std::max(diff * diff, 1e-12f));
+  const float area4 = std::sqrt(std::max(0.0f, sum * sum - c2) * (c2 - diff * diff));  // 4 x area
+  const float inv_bend = 0.5f / (a * b);
+  const float inv_root = (0.5f / a) * inv_c;
+  return {(c2 - a * a - b * b) * inv_bend, area4 * inv_bend, (a * a + c2 - b * b) * inv_root,
+          area4 * inv_root};
 }
 
 // Rotates unit n (perpendicular to unit axis d) about d by an angle given as cosine and sine.
-V4 turn_about(const V4& d, const V4& n, float c, float s) { return n * c + cross(d, n) * s; }
+V4 turn_about(const V4& d, const V4& n, float c, float s) {
+  return n * c + cross(d, n) * s;
+}
 
 // The root's parent as run() needs it: the columns of its linear part L (an affine matrix's
-// columns end in 0, so they load as V4 directly), its origin, and the columns of L^-1: the
-// cofactor rows (three cross products) over the determinant (validate()'s too), transposed.
+// columns end in 0, so they load as V4 directly), its origin, and the columns of adj(L) = det L^-1
+// (the cofactor rows, three cross products, transposed). L^-1 w is adj(L) w / det; run() applies
+// the 1 / det after turning a vector into the root joint's frame, so the division runs beside the
+// products instead of ahead of them.
 struct ParentSpace {
   V4 c0, c1, c2, origin;  // columns of L, translation (w lane cleared)
-  V4 i0, i1, i2;          // columns of L^-1
-  float det;
+  V4 j0, j1, j2;          // columns of adj(L)
+  float det, inv_det;
 
   explicit ParentSpace(const Mat4& m)
       : c0(m.col(0)), c1(m.col(1)), c2(m.col(2)), origin(m.col(3).cwiseProduct(xyz_mask)) {
     const V4 r0 = cross(c1, c2);
     det = c0.dot(r0);
-    const float inv_det = 1.0f / det;
-    transpose3(r0 * inv_det, cross(c2, c0) * inv_det, cross(c0, c1) * inv_det, i0, i1, i2);
+    inv_det = 1.0f / det;
+    transpose3(r0, cross(c2, c0), cross(c0, c1), j0, j1, j2);
   }
 
-  V4 vector_to_root(const V4& w) const { return combine(i0, i1, i2, w); }
-  V4 point_to_root(const V4& p) const { return vector_to_root(p - origin); }
+  V4 adjugate_times(const V4& w) const { return combine(j0, j1, j2, w); }
+  V4 vector_to_root(const V4& w) const { return adjugate_times(w) * inv_det; }
   V4 vector_to_model(const V4& v) const { return combine(c0, c1, c2, v); }
 };
 
 // validate()'s rules as a screen of a few vector compares and one branch for the common case:
 // true means every rule passes. False may be a false alarm (a sum of huge finite numbers
 // overflowing), so then check_rules() has the final word and the message.
+// Whether the scalar settings sit where passes_screen() gathers them with whole-vector loads
+// (they do with the header's field order on the usual ABIs; any other layout takes the general
+// code).
+constexpr bool packed_settings =
+    alignof(TwoBoneIK) == 16 && offsetof(TwoBoneIK, target_ms) == 208 &&
+    offsetof(TwoBoneIK, position_weight) == 220 && offsetof(TwoBoneIK, rotation_weight) == 244 &&
+    offsetof(TwoBoneIK, pole_ms) == 252 && offsetof(TwoBoneIK, pole_weight) == 264 &&
+    offsetof(TwoBoneIK, pole_fade_angle) == 268 && offsetof(TwoBoneIK, twist_angle) == 288 &&
+    offsetof(TwoBoneIK, soften) == 292 && offsetof(TwoBoneIK, stretch_start) == 300 &&
+    offsetof(TwoBoneIK, stretch_max_scale) == 304 && offsetof(TwoBoneIK, reach_tolerance) == 312 &&
+    sizeof(TwoBoneIK) >= 320;
+
 bool passes_screen(const TwoBoneIK& j, float det) {
   const Mat4& p = j.root_parent_ms;
-  const V4 s1(j.position_weight, j.rotation_weight, j.pole_weight, j.pole_fade_angle);
-  const V4 s2(j.soften, j.stretch_start, j.stretch_max_scale, j.reach_tolerance);
 #if defined(__SSE__) || defined(_M_X64)
   // x * 0 is 0 for finite x and NaN for infinities and NaN: a NaN or infinity anywhere makes its
   // lane of the sum NaN (or infinite, which the * 0 turns into NaN). Summed as a tree of vector
@@ -259,10 +323,8 @@ bool passes_screen(const TwoBoneIK& j, float det) {
   // (known at compile time): the translations and scales then load whole, and the padding lanes
   // (any bits) are cleared after the sum.
   __m128 vectors;
-  const LocalTransform& lt = j.root_local;
-  const auto* base = reinterpret_cast<const char*>(&lt);
-  if (alignof(LocalTransform) == 16 && reinterpret_cast<const char*>(&lt.rotation) - base == 16 &&
-      reinterpret_cast<const char*>(&lt.scale) - base == 32) {
+  if constexpr (alignof(LocalTransform) == 16 && offsetof(LocalTransform, rotation) == 16 &&
+                offsetof(LocalTransform, scale) == 32) {
     auto blocks = [](const LocalTransform& l) {
       return _mm_add_ps(_mm_load_ps(l.translation.data()), _mm_load_ps(l.scale.data()));
     };
@@ -275,21 +337,48 @@ bool passes_screen(const TwoBoneIK& j, float det) {
   }
   __m128 q0 = sse(j.root_local.rotation.coeffs()), q1 = sse(j.mid_in_root.rotation.coeffs());
   __m128 q2 = sse(j.tip_in_mid.rotation.coeffs()), q3 = sse(j.target_rotation_ms.coeffs());
-  const __m128 others = add(add(vec(j.target_ms), vec(j.pole_ms)),
-                            add(j.previous_bend_ms != nullptr ? vec(*j.previous_bend_ms) : _mm_setzero_ps(),
-                                add(add(sse(s1), sse(s2)), _mm_set_ss(j.twist_angle))));
-  const __m128 sum = add(add(add(col0, col1), add(col2, col3)), add(add(add(q0, q1), add(q2, q3)), add(vectors, others)));
+  __m128 others, m1, m2;  // m1, m2: s1 and s2
+  if constexpr (packed_settings) {
+    // The settings as they lie in the struct: four aligned 16-byte loads and three shuffles
+    // gather them (lanes holding enums, bools or padding are shuffled out), where building s1
+    // and s2 from scalars takes seven instructions each.
+    const auto* base = reinterpret_cast<const float*>(&j);
+    const __m128 b208 = _mm_load_ps(base + 52);  // target_ms, position_weight
+    const __m128 b240 = _mm_load_ps(base + 60);  // (enum), rotation_weight, (enum), pole_ms.x
+    const __m128 b256 =
+        _mm_load_ps(base + 64);  // pole_ms.y, pole_ms.z, pole_weight, pole_fade_angle
+    const __m128 b288 = _mm_load_ps(base + 72);  // twist_angle, soften, (bool), stretch_start
+    const __m128 b304 =
+        _mm_load_ps(base + 76);  // stretch_max_scale, (bool), reach_tolerance, (pad)
+    const __m128 pw_rw = _mm_shuffle_ps(b208, b240, _MM_SHUFFLE(1, 1, 3, 3));
+    m1 = _mm_shuffle_ps(pw_rw, b256, _MM_SHUFFLE(3, 2, 2, 0));
+    m2 = _mm_shuffle_ps(b288, b304, _MM_SHUFFLE(2, 0, 3, 1));
+    const __m128 rest =
+        _mm_shuffle_ps(b240, b288, _MM_SHUFFLE(0, 0, 3, 1));  // rotation_weight, pole_ms.x, twist
+    others = add(add(add(b208, b256), add(rest, m2)),
+                 j.previous_bend_ms != nullptr ? vec(*j.previous_bend_ms) : _mm_setzero_ps());
+  } else {
+    m1 = sse(V4(j.position_weight, j.rotation_weight, j.pole_weight, j.pole_fade_angle));
+    m2 = sse(V4(j.soften, j.stretch_start, j.stretch_max_scale, j.reach_tolerance));
+    others = add(add(vec(j.target_ms), vec(j.pole_ms)),
+                 add(j.previous_bend_ms != nullptr ? vec(*j.previous_bend_ms) : _mm_setzero_ps(),
+                     add(add(m1, m2), _mm_set_ss(j.twist_angle))));
+  }
+  const __m128 sum = add(add(add(col0, col1), add(col2, col3)),
+                         add(add(add(q0, q1), add(q2, q3)), add(vectors, others)));
   __m128 ok = _mm_cmpeq_ps(_mm_mul_ps(sum, _mm_setzero_ps()), _mm_setzero_ps());
   // Affine: the last row (lane 3 of each column) is 0 0 0 1.
   const __m128 row3 = _mm_movehl_ps(_mm_unpackhi_ps(col2, col3), _mm_unpackhi_ps(col0, col1));
   ok = _mm_and_ps(ok, _mm_cmpeq_ps(row3, _mm_setr_ps(0.0f, 0.0f, 0.0f, 1.0f)));
   // The scalar settings' ranges as vector bounds: lo < x <= hi for soften, stretch_start and
-  // reach_tolerance, lo <= x <= hi for the others (stretch_max_scale >= 1 as > 0.99999994f, the float below 1).
-  // NaN fails every compare.
-  ok = _mm_and_ps(ok, _mm_cmpge_ps(sse(s1), _mm_setzero_ps()));
-  ok = _mm_and_ps(ok, _mm_cmple_ps(sse(s1), _mm_setr_ps(1.0f, 1.0f, 1.0f, 0.5f * std::numbers::pi_v<float>)));
-  ok = _mm_and_ps(ok, _mm_cmpgt_ps(sse(s2), _mm_setr_ps(0.0f, 0.0f, 0.99999994f, 0.0f)));
-  ok = _mm_and_ps(ok, _mm_cmple_ps(sse(s2), _mm_setr_ps(1.0f, 1.0f, 10.0f, std::numeric_limits<float>::max())));
+  // reach_tolerance, lo <= x <= hi for the others (stretch_max_scale >= 1 as > 0.99999994f, the
+  // float below 1). NaN fails every compare.
+  ok = _mm_and_ps(ok, _mm_cmpge_ps(m1, _mm_setzero_ps()));
+  ok = _mm_and_ps(
+      ok, _mm_cmple_ps(m1, _mm_setr_ps(1.0f, 1.0f, 1.0f, 0.5f * std::numbers::pi_v<float>)));
+  ok = _mm_and_ps(ok, _mm_cmpgt_ps(m2, _mm_setr_ps(0.0f, 0.0f, 0.99999994f, 0.0f)));
+  ok = _mm_and_ps(
+      ok, _mm_cmple_ps(m2, _mm_setr_ps(1.0f, 1.0f, 10.0f, std::numeric_limits<float>::max())));
   // The four rotations' squared norms side by side (a transpose, then three adds): |n - 1| < 2e-3
   // as in detail::unit().
   q0 = _mm_mul_ps(q0, q0);
@@ -297,58 +386,71 @@ bool passes_screen(const TwoBoneIK& j, float det) {
   q2 = _mm_mul_ps(q2, q2);
   q3 = _mm_mul_ps(q3, q3);
   _MM_TRANSPOSE4_PS(q0, q1, q2, q3);
-  const __m128 n1 = _mm_sub_ps(_mm_add_ps(_mm_add_ps(q0, q1), _mm_add_ps(q2, q3)), _mm_set1_ps(1.0f));
+  const __m128 n1 =
+      _mm_sub_ps(_mm_add_ps(_mm_add_ps(q0, q1), _mm_add_ps(q2, q3)), _mm_set1_ps(1.0f));
   const __m128 abs_n1 = _mm_andnot_ps(_mm_set1_ps(-0.0f), n1);
   ok = _mm_and_ps(ok, _mm_cmplt_ps(abs_n1, _mm_set1_ps(2e-3f)));
-  // |det| in (1e-12, FLT_MAX]: invertible, and finite (the matrix's entries are, its det may not be).
+  // |det| in (1e-12, FLT_MAX]: invertible, and finite (the matrix's entries are, its det may not
+  // be).
   const float abs_det = std::abs(det);
-  return (abs_det > 1e-12f) & (abs_det <= std::numeric_limits<float>::max()) & (_mm_movemask_ps(ok) == 0xF);
+  return (abs_det > 1e-12f) & (abs_det <= std::numeric_limits<float>::max()) &
+         (_mm_movemask_ps(ok) == 0xF);
 #else
-  const bool affine = (p(3, 0) == 0.0f) & (p(3, 1) == 0.0f) & (p(3, 2) == 0.0f) & (p(3, 3) == 1.0f) &
-                      (std::abs(det) > 1e-12f) & std::isfinite(det);
+  const V4 s1(j.position_weight, j.rotation_weight, j.pole_weight, j.pole_fade_angle);
+  const V4 s2(j.soften, j.stretch_start, j.stretch_max_scale, j.reach_tolerance);
+  const bool affine = (p(3, 0) == 0.0f) & (p(3, 1) == 0.0f) & (p(3, 2) == 0.0f) &
+                      (p(3, 3) == 1.0f) & (std::abs(det) > 1e-12f) & std::isfinite(det);
   auto finite = [](const auto& m) { return m.allFinite(); };
   auto in01 = [](float w) { return w >= 0.0f && w <= 1.0f; };
-  return affine && finite(p) && finite(j.root_local.translation) && finite(j.root_local.rotation.coeffs()) &&
-         finite(j.root_local.scale) && finite(j.mid_in_root.translation) && finite(j.mid_in_root.rotation.coeffs()) &&
-         finite(j.mid_in_root.scale) && finite(j.tip_in_mid.translation) && finite(j.tip_in_mid.rotation.coeffs()) &&
-         finite(j.tip_in_mid.scale) && finite(j.target_ms) && finite(j.target_rotation_ms.coeffs()) &&
-         finite(j.pole_ms) && (j.previous_bend_ms == nullptr || finite(*j.previous_bend_ms)) && finite(s1) &&
+  return affine && finite(p) && finite(j.root_local.translation) &&
+         finite(j.root_local.rotation.coeffs()) && finite(j.root_local.scale) &&
+         finite(j.mid_in_root.translation) && finite(j.mid_in_root.rotation.coeffs()) &&
+         finite(j.mid_in_root.scale) && finite(j.tip_in_mid.translation) &&
+         finite(j.tip_in_mid.rotation.coeffs()) && finite(j.tip_in_mid.scale) &&
+         finite(j.target_ms) && finite(j.target_rotation_ms.coeffs()) && finite(j.pole_ms) &&
+         (j.previous_bend_ms == nullptr || finite(*j.previous_bend_ms)) && finite(s1) &&
          finite(s2) && std::isfinite(j.twist_angle) && detail::unit(j.root_local.rotation) &&
          detail::unit(j.mid_in_root.rotation) && detail::unit(j.tip_in_mid.rotation) &&
          detail::unit(j.target_rotation_ms) && in01(j.position_weight) && in01(j.rotation_weight) &&
-         in01(j.pole_weight) && j.pole_fade_angle >= 0.0f && j.pole_fade_angle <= 0.5f * std::numbers::pi_v<float> &&
-         j.soften > 0.0f && j.soften <= 1.0f && j.stretch_start > 0.0f && j.stretch_start <= 1.0f &&
+         in01(j.pole_weight) && j.pole_fade_angle >= 0.0f &&
+         j.pole_fade_angle <= 0.5f * std::numbers::pi_v<float> && j.soften > 0.0f &&
+         j.soften <= 1.0f && j.stretch_start > 0.0f && j.stretch_start <= 1.0f &&
          j.stretch_max_scale >= 1.0f && j.stretch_max_scale <= 10.0f && j.reach_tolerance > 0.0f;
 #endif
 }
 
 // validate()'s rules one by one, in the documented order, naming the first that fails.
 IkStatus check_rules(const TwoBoneIK& j) {
-  const bool scalars_finite = std::isfinite(j.position_weight) && std::isfinite(j.rotation_weight) &&
-                              std::isfinite(j.pole_weight) && std::isfinite(j.pole_fade_angle) &&
-                              std::isfinite(j.twist_angle) && std::isfinite(j.soften) &&
-                              std::isfinite(j.stretch_start) && std::isfinite(j.stretch_max_scale) &&
-                              std::isfinite(j.reach_tolerance);
-  if (!j.root_parent_ms.allFinite() || !finite(j.root_local) || !finite(j.mid_in_root) || !finite(j.tip_in_mid) ||
-      !finite(j.target_ms) || !finite(j.target_rotation_ms) || !finite(j.pole_ms) || !scalars_finite ||
+  const bool scalars_finite =
+      std::isfinite(j.position_weight) && std::isfinite(j.rotation_weight) &&
+      std::isfinite(j.pole_weight) && std::isfinite(j.pole_fade_angle) &&
+      std::isfinite(j.twist_angle) && std::isfinite(j.soften) && std::isfinite(j.stretch_start) &&
+      std::isfinite(j.stretch_max_scale) && std::isfinite(j.reach_tolerance);
+  if (!j.root_parent_ms.allFinite() || !finite(j.root_local) || !finite(j.mid_in_root) ||
+      !finite(j.tip_in_mid) || !finite(j.target_ms) || !finite(j.target_rotation_ms) ||
+      !finite(j.pole_ms) || !scalars_finite ||
       (j.previous_bend_ms != nullptr && !finite(*j.previous_bend_ms)))
     return {IkError::non_finite_input, "two-bone IK: an input is NaN or infinite"};
   if (!detail::unit(j.root_local.rotation) || !detail::unit(j.mid_in_root.rotation) ||
       !detail::unit(j.tip_in_mid.rotation) || !detail::unit(j.target_rotation_ms))
     return {IkError::not_unit_rotation, "two-bone IK: a rotation is not a unit quaternion"};
   if (!detail::affine_invertible(j.root_parent_ms))
-    return {IkError::root_parent_singular, "two-bone IK: root_parent_ms is not an invertible affine matrix"};
+    return {IkError::root_parent_singular,
+            "two-bone IK: root_parent_ms is not an invertible affine matrix"};
   auto in01 = [](float w) { return w >= 0.0f && w <= 1.0f; };
   if (!in01(j.position_weight) || !in01(j.rotation_weight) || !in01(j.pole_weight))
-    return {IkError::bad_weight, "two-bone IK: position_weight, rotation_weight and pole_weight must be in [0, 1]"};
+    return {IkError::bad_weight,
+            "two-bone IK: position_weight, rotation_weight and pole_weight must be in [0, 1]"};
   if (!(j.pole_fade_angle >= 0.0f && j.pole_fade_angle <= 0.5f * std::numbers::pi_v<float>))
     return {IkError::bad_setting, "two-bone IK: pole_fade_angle must be in [0, pi/2]"};
-  if (!(j.soften > 0.0f && j.soften <= 1.0f)) return {IkError::bad_setting, "two-bone IK: soften must be in (0, 1]"};
+  if (!(j.soften > 0.0f && j.soften <= 1.0f))
+    return {IkError::bad_setting, "two-bone IK: soften must be in (0, 1]"};
   if (!(j.stretch_start > 0.0f && j.stretch_start <= 1.0f))
     return {IkError::bad_setting, "two-bone IK: stretch_start must be in (0, 1]"};
   if (!(j.stretch_max_scale >= 1.0f && j.stretch_max_scale <= 10.0f))
     return {IkError::bad_setting, "two-bone IK: stretch_max_scale must be in [1, 10]"};
-  if (!(j.reach_tolerance > 0.0f)) return {IkError::bad_setting, "two-bone IK: reach_tolerance must be > 0"};
+  if (!(j.reach_tolerance > 0.0f))
+    return {IkError::bad_setting, "two-bone IK: reach_tolerance must be > 0"};
   return {};
 }
 
@@ -360,13 +462,18 @@ IkStatus TwoBoneIK::validate() const {
   return check_rules(*this);
 }
 
-IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
-  out = TwoBoneIKOutput{};
+IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
   const ParentSpace ps(root_parent_ms);
   if (!passes_screen(*this, ps.det)) {
     const IkStatus status = check_rules(*this);
-    if (!status) return status;
+    if (!status) {
+      result = TwoBoneIKOutput{};
+      return status;
+    }
   }
+  // Filled in registers and stored once at the end: stores to `result` early in the solve would
+  // sit in the store queue ahead of the job's loads (and may alias them in the low address bits).
+  TwoBoneIKOutput out;
 
   // The solve happens in the root joint's frame: root space turned by the root's rotation (not
   // scaled) about the root. There the upper bone is the mid's scaled translation as it stands and
@@ -379,18 +486,24 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
   const V4 a = v4(root_local.translation);
   const V4 s_root = v4(root_local.scale);
   const V4 u = s_root.cwiseProduct(v4(mid_in_root.translation));
-  const V4 v = s_root.cwiseProduct(rotate(q_mid, v4(mid_in_root.scale).cwiseProduct(v4(tip_in_mid.translation))));
-  const V4 t = rotate_inverse(q_root, ps.point_to_root(v4(target_ms)) - a);  // the root is the origin
+  const V4 v = s_root.cwiseProduct(
+      rotate(q_mid, v4(mid_in_root.scale).cwiseProduct(v4(tip_in_mid.translation))));
+  // A point p of model space in the root joint's frame: R^T (adj(L) (p - o) / det - a).
+  auto point_to_joint = [&](const Vec3& p_ms) {
+    return rotate_inverse(q_root, ps.adjugate_times(v4(p_ms) - ps.origin) * ps.inv_det - a);
+  };
+  const V4 t = point_to_joint(target_ms);  // the root is the origin
 
   // The bone lengths, the target's distance (correctly rounded, not inv_sqrt's: near full
   // extension the knee angle goes as the square root of reach - distance, so the distance's last
-  // bits show in the result) and the incoming hinge's squared length, side by side.
+  // bits show where it is used) and the incoming hinge's squared length, side by side.
   const V4 hinge_raw = cross(u, v);
   const V4 n2 = squared_norms(u, v, t, hinge_raw);
   const V4 norms = sqrt4(n2);
   const float l1 = norms.x();
   const float l2 = norms.y();
   const float dist = norms.z();
+  const float t2 = n2.z();
   const float hinge2 = n2.w();
   const float length = l1 + l2;
   const float eps = 1e-6f * length;
@@ -407,13 +520,24 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
   const V4 c_in = u + v;  // incoming tip
 
   if (length > detail::tiny) {
-    // Direction to aim at; a target on the root keeps the incoming direction.
-    if (dist > eps) {
-      dir = t / dist;
-    } else if (const float ext_in = c_in.norm(); ext_in > eps) {
-      dir = c_in / ext_in;
+    // Direction to aim at; a target on the root keeps the incoming direction. `g` is the aim
+    // before normalisation (t itself in the common case, g2 its squared length): the bend below
+    // is worked out from g, so it need not wait for dir's reciprocal square root.
+    V4 g;
+    float g2;
+    const bool aim_at_target = dist > eps;
+    if (aim_at_target) {
+      dir = t * detail::inv_sqrt(t2);
+      g = t;
+      g2 = t2;
     } else {
-      dir = (l1 >= l2 ? V4(u / l1) : V4(v / l2));
+      if (const float ext_in = c_in.norm(); ext_in > eps) {
+        dir = c_in / ext_in;
+      } else {
+        dir = (l1 >= l2 ? V4(u / l1) : V4(v / l2));
+      }
+      g = dir;
+      g2 = 1.0f;
     }
 
     // Reach: cap, stretch, soften, then the triangle's own limits.
@@ -446,56 +570,72 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
     const V4 hinge_in = hinge_raw * inv_hinge;
     V4 n_in = V4::Zero(), n_prev = V4::Zero(), n_pole = V4::Zero();
     bool n_in_ok = false;
+    // n_in is dir x hinge normalised (the knee side for a limb bending about the incoming hinge),
+    // g x hinge scaled: its squared length is g2 times the squared sine between dir and hinge.
+    // Normalised only where a blend needs it (a full-weight pole needs only its sign, below).
+    bool n_in_from_hinge = false;
+    V4 side = V4::Zero();
+    float side2 = 0.0f;
     if (has_plane) {
-      // The knee side for a limb bending about the incoming hinge axis: dir x hinge, already
-      // perpendicular to dir; its length is the sine between dir and the hinge.
-      const V4 side = cross(dir, hinge_in);
-      const float side2 = side.squaredNorm();
-      if (side2 > min_sine * min_sine) {
-        n_in = side * detail::inv_sqrt(side2);
+      side = cross(g, hinge_in);
+      side2 = side.squaredNorm();
+      if (side2 > min_sine * min_sine * g2) {
         n_in_ok = true;
+        n_in_from_hinge = true;
       }
     }
     const bool n_prev_ok =
         previous_bend_ms != nullptr &&
-        perpendicular_unit(rotate_inverse(q_root, ps.vector_to_root(v4(*previous_bend_ms))), dir, min_sine, n_prev);
+        perpendicular_unit(rotate_inverse(q_root, ps.vector_to_root(v4(*previous_bend_ms))), dir,
+                           min_sine, n_prev);
     if (!n_in_ok && n_prev_ok) {
       n_in = n_prev;
       n_in_ok = true;
     }
-    if (!n_in_ok && has_plane == false && l1 > eps) n_in_ok = perpendicular_unit(u, dir, min_sine, n_in);
+    if (!n_in_ok && has_plane == false && l1 > eps)
+      n_in_ok = perpendicular_unit(u, dir, min_sine, n_in);
 
     float w_pole = 0.0f;
     if (bend_source != BendSource::incoming && pole_weight > 0.0f) {
-      const V4 p_root = bend_source == BendSource::pole_vector ? ps.vector_to_root(v4(pole_ms))
-                                                               : V4(ps.point_to_root(v4(pole_ms)) - a);
-      const V4 p = rotate_inverse(q_root, p_root);
-      const V4 p_perp = p - dir * p.dot(dir);
+      const V4 p = bend_source == BendSource::pole_vector
+                       ? V4(rotate_inverse(q_root, ps.adjugate_times(v4(pole_ms))) * ps.inv_det)
+                       : point_to_joint(pole_ms);
+      // The pole's part perpendicular to the aim, times g2: p g2 - g (p.g) (no wait for dir).
+      const float pg = p.dot(g);
       const float pn2 = p.squaredNorm();
-      const float ppn2 = p_perp.squaredNorm();
-      if (pn2 > 0.0f && ppn2 > 1e-12f * pn2) {
+      const V4 p_perp = p * g2 - g * pg;
+      const float ppn2 = p_perp.squaredNorm();  // g2^2 times the squared perpendicular part
+      const float scale2 = pn2 * g2 * g2;
+      // The guard's sign, ahead of the normalisation: n_pole . n_in has the sign of
+      // p . (g x hinge) = g . (hinge x p), whose cross product needs no aim.
+      const float in_side = n_in_from_hinge ? g.dot(cross(hinge_in, p)) : 0.0f;
+      if (scale2 > 0.0f && ppn2 > 1e-12f * scale2) {
         const float inv_ppn = detail::inv_sqrt(ppn2);
         // The fade compares sines (sin a ~ a over the setting's useful range, and no sinf per
         // run), squared first: past the fade angle the smoothstep is exactly 1, and neither its
         // division nor the sine's square root is needed.
         float fade = 1.0f;
-        if (ppn2 < pole_fade_angle * pole_fade_angle * pn2) {
-          const float sine = ppn2 * inv_ppn * detail::inv_sqrt(pn2);
+        if (ppn2 < pole_fade_angle * pole_fade_angle * scale2) {
+          const float sine = ppn2 * inv_ppn * detail::inv_sqrt(scale2);
           fade = smoothstep01(sine / pole_fade_angle);
         }
         w_pole = pole_weight * fade;
         n_pole = p_perp * inv_ppn;
         if (flip_guard && (n_prev_ok || n_in_ok)) {
           // Which side the pole is on is a coin toss per target: flip by a sign, not a branch.
-          const bool flip = n_pole.dot(n_prev_ok ? n_prev : n_in) < 0.0f;
-          n_pole *= flip ? -1.0f : 1.0f;
-          out.flip_guard_acted = flip && w_pole > 0.0f;
+          const float side_dot = n_prev_ok         ? n_pole.dot(n_prev)
+                                 : n_in_from_hinge ? in_side
+                                                   : n_pole.dot(n_in);
+          const bool flip = side_dot < 0.0f;
+          n_pole = flip_sign(n_pole, side_dot);
+          out.flip_guard_acted = flip & (w_pole > 0.0f);
         }
       }
     }
     if (!n_in_ok) {
       n_in = w_pole > 0.0f ? n_pole : any_perpendicular(dir);
     }
+    if (n_in_from_hinge && w_pole < 1.0f) n_in = side * detail::inv_sqrt(side2);
     if (w_pole >= 1.0f) {
       bend = n_pole;
     } else if (w_pole <= 0.0f) {
@@ -505,7 +645,8 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
       const float angle = std::atan2(cross(n_in, n_pole).dot(dir), n_in.dot(n_pole)) * w_pole;
       bend = turn_about(dir, n_in, std::cos(angle), std::sin(angle));
     }
-    if (twist_angle != 0.0f) bend = turn_about(dir, bend, std::cos(twist_angle), std::sin(twist_angle));
+    if (twist_angle != 0.0f)
+      bend = turn_about(dir, bend, std::cos(twist_angle), std::sin(twist_angle));
 
     if (l1 > eps && l2 > eps) {
       // Hinge axis of the incoming limb; a straight (or folded) limb takes the axis that bends it
@@ -518,7 +659,14 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
         hinge = any_perpendicular(x0);
       }
       // Mid: the bend between the bones from the triangle (law of cosines), a turn about the hinge.
-      const Triangle tri = solve_triangle(l1s, l2s, d);
+      // When the distance is the target's own, the triangle takes its square and the reciprocal
+      // square root dir already has: no wait for the square root.
+      const float unit = 1.0f / reach;
+      const Triangle tri =
+          d == dist && aim_at_target
+              ? solve_triangle_squared(l1s * unit, l2s * unit, std::min(t2 * (unit * unit), 1.0f),
+                                       detail::inv_sqrt(t2) * reach)
+              : solve_triangle(l1s, l2s, d);
       const V4 y0 = cross(hinge, x0);
       // The turn of the lower bone about the hinge, as rho (cos, sin) of its angle.
       float rho = 1.0f, c = 0.0f, s = 0.0f;
@@ -543,9 +691,11 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
       d_root = frame_to_frame(x0, y0, hinge, x1, dir * tri.sin_root - bend * tri.cos_root, z1);
       tip_from_triangle = true;
     } else if (l1 > eps) {
-      d_root = detail::rotation_between(v3(u), v3(dir));  // the lower bone has no length: aim the upper one
+      d_root = detail::rotation_between(
+          v3(u), v3(dir));  // the lower bone has no length: aim the upper one
     } else {
-      d_mid = detail::rotation_between(v3(v), v3(dir));   // the upper bone has no length: aim the lower one
+      d_mid = detail::rotation_between(v3(v),
+                                       v3(dir));  // the upper bone has no length: aim the lower one
     }
   }
 
@@ -577,7 +727,8 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
       detail::make_root_space(root_parent_ms, rs, true);
       tip_corr = (q_root * carried * q_tip).conjugate() * rs.rotation_to_root(target_rotation_ms);
     }
-    out.tip_correction = detail::scale_rotation(detail::positive_w(tip_corr.normalized()), rotation_weight);
+    out.tip_correction =
+        detail::scale_rotation(detail::positive_w(tip_corr.normalized()), rotation_weight);
   }
 
   // Report in model space: how far the tip landed from the target, and the bend for next frame's
@@ -585,10 +736,12 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
   // the common reachable case) the distance is zero and reached needs no lengths. The rounding of
   // the rotations (about 1e-7 of the reach) is not counted.
   if (!(tip_from_triangle && d == dist && dist > eps)) {
-    const V4 tip_new = tip_from_triangle ? V4(dir * d) : rotate(d_root, u * k + rotate(d_mid, v * k));
+    const V4 tip_new =
+        tip_from_triangle ? V4(dir * d) : rotate(d_root, u * k + rotate(d_mid, v * k));
     out.distance_ms = ps.vector_to_model(rotate(q_root, tip_new - t)).norm();
-    const float length_ms =
-        (ps.vector_to_model(rotate(q_root, u)).norm() + ps.vector_to_model(rotate(q_root, v)).norm()) * k;
+    const float length_ms = (ps.vector_to_model(rotate(q_root, u)).norm() +
+                             ps.vector_to_model(rotate(q_root, v)).norm()) *
+                            k;
     out.reached = out.distance_ms <= reach_tolerance * length_ms;
   } else {
     out.reached = true;
@@ -598,6 +751,7 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& out) const {
     const float bn2 = b_ms.squaredNorm();
     if (bn2 > 0.0f) out.bend_direction_ms = v3(b_ms * detail::inv_sqrt(bn2));
   }
+  result = out;
   return {};
 }
 
