@@ -22,6 +22,7 @@ struct TwoBoneState final : NodeState {
   TwoBoneIKOutput out;
   Vec3 previous_bend = Vec3::Zero();
   bool has_previous_bend = false;
+  Vec3 hinge = Vec3::Zero();  // the job's mid_hinge points here when the graph gives one
 };
 
 class TwoBoneIKNode final : public SkeletalControl {
@@ -133,6 +134,13 @@ class TwoBoneIKNode final : public SkeletalControl {
                  .doc = "the bend plane: the incoming pose's, or the pole's (pole_vector, "
                         "joint_target)",
                  .enum_values = {"incoming", "pole_vector", "joint_target"}},
+                {.name = "hinge",
+                 .type = PinType::vec3,
+                 .default_value = Vec3(Vec3::Zero()),
+                 .doc = "the mid joint's hinge axis in its own frame (a knee's or an elbow's; "
+                        "its sign is the way the limb folds): the mid turns about it, which "
+                        "stays smooth where the incoming limb is nearly straight and its plane "
+                        "is noise; zero: the incoming plane's normal"},
                 {.name = "flip_guard",
                  .type = PinType::bool_,
                  .default_value = true,
@@ -193,6 +201,10 @@ class TwoBoneIKNode final : public SkeletalControl {
     job.stretch_max_scale = stretch_max_scale_;
     job.cap_at_input_extension = cap_;
     job.reach_tolerance = reach_tolerance_;
+    if (hinge_ != Vec3::Zero()) {
+      state->hinge = hinge_;
+      job.mid_hinge = &state->hinge;
+    }
     return state;
   }
 
@@ -223,6 +235,7 @@ class TwoBoneIKNode final : public SkeletalControl {
     stretch_max_scale_ = ctx.param<PinType::float_>("stretch_max_scale");
     cap_ = ctx.param<PinType::bool_>("cap_at_input_extension");
     reach_tolerance_ = ctx.param<PinType::float_>("reach_tolerance");
+    hinge_ = ctx.param<PinType::vec3>("hinge");
     if (target_space_ == bone_space && target_bone_ < 0)
       ctx.error("target_bone", "target_space is \"bone\": name the bone the target is relative to");
 
@@ -359,6 +372,7 @@ class TwoBoneIKNode final : public SkeletalControl {
   float stretch_max_scale_ = 1.2f;
   bool cap_ = false;
   float reach_tolerance_ = 1e-5f;
+  Vec3 hinge_ = Vec3::Zero();
 
   int root_ = -1;
   int mid_ = -1;

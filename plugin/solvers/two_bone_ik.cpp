@@ -338,6 +338,9 @@ bool passes_screen(const TwoBoneIK& j, float det) {
   __m128 q0 = sse(j.root_local.rotation.coeffs()), q1 = sse(j.mid_in_root.rotation.coeffs());
   __m128 q2 = sse(j.tip_in_mid.rotation.coeffs()), q3 = sse(j.target_rotation_ms.coeffs());
   __m128 others, m1, m2;  // m1, m2: s1 and s2
+  const __m128 optional_vectors =
+      add(j.previous_bend_ms != nullptr ? vec(*j.previous_bend_ms) : _mm_setzero_ps(),
+          j.mid_hinge != nullptr ? vec(*j.mid_hinge) : _mm_setzero_ps());
   if constexpr (packed_settings) {
     // The settings as they lie in the struct: four aligned 16-byte loads and three shuffles
     // gather them (lanes holding enums, bools or padding are shuffled out), where building s1
@@ -355,14 +358,12 @@ bool passes_screen(const TwoBoneIK& j, float det) {
     m2 = _mm_shuffle_ps(b288, b304, _MM_SHUFFLE(2, 0, 3, 1));
     const __m128 rest =
         _mm_shuffle_ps(b240, b288, _MM_SHUFFLE(0, 0, 3, 1));  // rotation_weight, pole_ms.x, twist
-    others = add(add(add(b208, b256), add(rest, m2)),
-                 j.previous_bend_ms != nullptr ? vec(*j.previous_bend_ms) : _mm_setzero_ps());
+    others = add(add(add(b208, b256), add(rest, m2)), optional_vectors);
   } else {
     m1 = sse(V4(j.position_weight, j.rotation_weight, j.pole_weight, j.pole_fade_angle));
     m2 = sse(V4(j.soften, j.stretch_start, j.stretch_max_scale, j.reach_tolerance));
     others = add(add(vec(j.target_ms), vec(j.pole_ms)),
-                 add(j.previous_bend_ms != nullptr ? vec(*j.previous_bend_ms) : _mm_setzero_ps(),
-                     add(add(m1, m2), _mm_set_ss(j.twist_angle))));
+                 add(optional_vectors, add(add(m1, m2), _mm_set_ss(j.twist_angle))));
   }
   const __m128 sum = add(add(add(col0, col1), add(col2, col3)),
                          add(add(add(q0, q1), add(q2, q3)), add(vectors, others)));
@@ -408,7 +409,8 @@ bool passes_screen(const TwoBoneIK& j, float det) {
          finite(j.mid_in_root.scale) && finite(j.tip_in_mid.translation) &&
          finite(j.tip_in_mid.rotation.coeffs()) && finite(j.tip_in_mid.scale) &&
          finite(j.target_ms) && finite(j.target_rotation_ms.coeffs()) && finite(j.pole_ms) &&
-         (j.previous_bend_ms == nullptr || finite(*j.previous_bend_ms)) && finite(s1) &&
+         (j.previous_bend_ms == nullptr || finite(*j.previous_bend_ms)) &&
+         (j.mid_hinge == nullptr || finite(*j.mid_hinge)) && finite(s1) &&
          finite(s2) && std::isfinite(j.twist_angle) && detail::unit(j.root_local.rotation) &&
          detail::unit(j.mid_in_root.rotation) && detail::unit(j.tip_in_mid.rotation) &&
          detail::unit(j.target_rotation_ms) && in01(j.position_weight) && in01(j.rotation_weight) &&
@@ -429,7 +431,8 @@ IkStatus check_rules(const TwoBoneIK& j) {
   if (!j.root_parent_ms.allFinite() || !finite(j.root_local) || !finite(j.mid_in_root) ||
       !finite(j.tip_in_mid) || !finite(j.target_ms) || !finite(j.target_rotation_ms) ||
       !finite(j.pole_ms) || !scalars_finite ||
-      (j.previous_bend_ms != nullptr && !finite(*j.previous_bend_ms)))
+      (j.previous_bend_ms != nullptr && !finite(*j.previous_bend_ms)) ||
+      (j.mid_hinge != nullptr && !finite(*j.mid_hinge)))
     return {IkError::non_finite_input, "two-bone IK: an input is NaN or infinite"};
   if (!detail::unit(j.root_local.rotation) || !detail::unit(j.mid_in_root.rotation) ||
       !detail::unit(j.tip_in_mid.rotation) || !detail::unit(j.target_rotation_ms))
@@ -565,9 +568,21 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
 
     // Bend direction: perpendicular to dir, from the incoming plane, the pole and the guard.
     constexpr float min_sine = 1e-3f;
-    const bool has_plane = hinge2 > 1e-8f * l1 * l1 * l2 * l2;
-    const float inv_hinge = has_plane ? detail::inv_sqrt(hinge2) : 0.0f;
-    const V4 hinge_in = hinge_raw * inv_hinge;
+    // A given hinge, in the root joint's frame and perpendicular to the upper bone, with the lower
+    // bone's part across it (the part that turns); it needs both bones and a lower bone not along it.
+    V4 hinge_given = V4::Zero(), v_across = V4::Zero();
+    float m = 0.0f;
+    bool given = mid_hinge != nullptr && l1 > eps && l2 > eps &&
+                 perpendicular_unit(rotate(q_mid, v4(*mid_hinge)), u / l1, min_sine, hinge_given);
+    if (given) {
+      v_across = v - hinge_given * v.dot(hinge_given);
+      m = v_across.norm();
+      given = m > min_sine * l2;
+    }
+    const bool plane_in = hinge2 > 1e-8f * l1 * l1 * l2 * l2;
+    const bool has_plane = given || plane_in;
+    const float inv_hinge = plane_in ? detail::inv_sqrt(hinge2) : 0.0f;
+    const V4 hinge_in = given ? hinge_given : V4(hinge_raw * inv_hinge);
     V4 n_in = V4::Zero(), n_prev = V4::Zero(), n_pole = V4::Zero();
     bool n_in_ok = false;
     // n_in is dir x hinge normalised (the knee side for a limb bending about the incoming hinge),
@@ -648,7 +663,32 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
     if (twist_angle != 0.0f)
       bend = turn_about(dir, bend, std::cos(twist_angle), std::sin(twist_angle));
 
-    if (l1 > eps && l2 > eps) {
+    if (given) {
+      // The lower bone's part along the hinge stays and its part across (length m) turns, so
+      // |u + R v|^2 = l1^2 + l2^2 + 2 l1 m cos(phi), phi the angle from the upper bone to the
+      // turned part: the law of cosines on a cone. 1 -+ cos(phi) come from differences of
+      // distances, accurate at both ends as Heron's form is for the triangle. Unscaled lengths:
+      // stretch scales the whole limb.
+      const V4& h = hinge_given;
+      const V4 x0 = u / l1;
+      const float base = l1 * l1 + l2 * l2, across = 2.0f * l1 * m;
+      const float far = std::sqrt(base + across), near = std::sqrt(std::max(0.0f, base - across));
+      const float dd = std::clamp(d / k, near, far);
+      const float inv = 1.0f / across;
+      const float one_minus = (far - dd) * (far + dd) * inv, one_plus = (dd - near) * (dd + near) * inv;
+      const float cos_phi = 0.5f * (one_plus - one_minus);
+      const float sin_phi = std::sqrt(std::max(0.0f, one_minus * one_plus));
+      const V4 to = x0 * cos_phi + cross(h, x0) * sin_phi;
+      d_mid = turn_about_axis(h, m, v_across.dot(to), cross(v_across, to).dot(h));
+      // Root: carry the solved limb's frame (tip direction, knee side) onto (dir, bend).
+      const V4 tip = u + (v - v_across) + to * m;
+      const V4 e1 = tip * detail::inv_sqrt(tip.squaredNorm());
+      V4 e2;
+      if (!perpendicular_unit(cross(e1, h), e1, min_sine, e2)) e2 = any_perpendicular(e1);
+      d_root = frame_to_frame(e1, e2, cross(e1, e2), dir, bend, cross(dir, bend));
+      d = dd * k;
+      tip_from_triangle = true;
+    } else if (l1 > eps && l2 > eps) {
       // Hinge axis of the incoming limb; a straight (or folded) limb takes the axis that bends it
       // toward `bend` with the least turn of the root.
       const V4 x0 = u / l1;

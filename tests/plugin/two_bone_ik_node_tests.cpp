@@ -111,6 +111,34 @@ TEST_CASE("TwoBoneIK: the foot reaches a reachable target, the rest of the pose 
   }
 }
 
+TEST_CASE("TwoBoneIK: a hinge turns the knee about that axis only", "[plugin][two_bone_ik_node]") {
+  const Skeleton skeleton = test::legs_skeleton();
+  const std::vector<Clip> clips{test::make_clip(skeleton, "Walk", 1.0f, 0.6f)};
+  const int thigh = skeleton.find("thigh_l"), shin = skeleton.find("shin_l");
+  const int foot = skeleton.find("foot_l");
+  const Vec3 hip = position(input_pose(skeleton, clips, 0.5f).model[thigh]);
+  const Vec3 target = hip + Vec3(0.05f, -0.7f, 0.15f);
+  const Vec3 hinge = Vec3(1.0f, 0.0f, 0.3f).normalized();
+  // How far the knee's correction moves the hinge (made perpendicular to the upper bone, as the
+  // solver does), in the knee's own frame.
+  const auto hinge_moved = [&](const char* extra) {
+    const CompiledGraphPtr graph = compile_ok(
+        graph_json(std::string(R"("tip": "foot_l", "target": )") + vec3_json(target) + extra),
+        skeleton, clips, ik_registry());
+    const Frame f = run_frame(graph, skeleton, clips, 0.5f);
+    CHECK((position(f.ik.model[foot]) - target).norm() <= 1e-5f);
+    const Quat in = f.input.local[shin].rotation, out = f.ik.local[shin].rotation;
+    const Vec3 upper = (in.conjugate() * f.input.local[shin].translation).normalized();
+    const Vec3 axis = (hinge - upper * hinge.dot(upper)).normalized();
+    return ((in.conjugate() * out) * axis - axis).norm();
+  };
+  const float with_hinge = hinge_moved(R"(, "hinge": [1, 0, 0.3])");
+  const float without = hinge_moved("");
+  INFO("the hinge moves by " << with_hinge << " about it, " << without << " about the incoming plane");
+  CHECK(with_hinge < 1e-5f);
+  CHECK(without > 1e-3f);
+}
+
 TEST_CASE("TwoBoneIK: alpha 0 gives the input pose exactly, outputs report the solve",
           "[plugin][two_bone_ik_node]") {
   const Skeleton skeleton = test::legs_skeleton();

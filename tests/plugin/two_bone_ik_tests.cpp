@@ -424,3 +424,168 @@ TEST_CASE("two-bone IK: a target swept through the pole line and past full exten
     }
   }
 }
+
+namespace {
+
+// The incoming limb's hinge (upper x lower bone) in the mid's own frame, for a root parent at I.
+Vec3 incoming_hinge_in_mid(const Limb& limb) {
+  const auto fk = chain_fk(Mat4::Identity(), limb.locals);
+  const Vec3 n = (position(fk[1]) - position(fk[0])).cross(position(fk[2]) - position(fk[1]));
+  return (model_rotation(fk[1]).conjugate() * n).normalized();
+}
+
+}  // namespace
+
+TEST_CASE("two-bone IK with a mid hinge: the incoming plane's own normal gives the triangle's solve",
+          "[ik][two_bone]") {
+  for (const RootCase& rc : root_cases()) {
+    SECTION(rc.name) {
+      std::mt19937 rng(77);
+      for (int trial = 0; trial < 200; ++trial) {
+        const Limb limb = random_limb(rng);
+        TwoBoneIK job = make_job(rc.matrix, limb);
+        job.target_ms = transform_point(rc.matrix, random_reachable(rng, limb));
+        job.bend_source = trial % 2 ? BendSource::pole_vector : BendSource::incoming;
+        job.pole_ms = random_unit(rng);
+        TwoBoneIKOutput plain, hinged;
+        REQUIRE(job.run(plain).ok());
+        const Vec3 hinge = incoming_hinge_in_mid(limb);
+        job.mid_hinge = &hinge;
+        REQUIRE(job.run(hinged).ok());
+        INFO("trial " << trial);
+        // Equal to rounding (chords of unit quaternions, both with w >= 0: acos near 1 would
+        // magnify the last bits).
+        CHECK((plain.root_correction.coeffs() - hinged.root_correction.coeffs()).norm() < 1e-4f);
+        CHECK((plain.mid_correction.coeffs() - hinged.mid_correction.coeffs()).norm() < 1e-4f);
+        CHECK(hinged.reached);
+      }
+    }
+  }
+}
+
+TEST_CASE("two-bone IK with a mid hinge reaches its targets turning the mid about the hinge only",
+          "[ik][two_bone]") {
+  for (const RootCase& rc : root_cases()) {
+    SECTION(rc.name) {
+      std::mt19937 rng(4321);
+      int solved = 0;
+      for (int trial = 0; trial < 300; ++trial) {
+        const Limb limb = random_limb(rng);
+        TwoBoneIK job = make_job(rc.matrix, limb);
+        // Any hinge: the solver makes it perpendicular to the upper bone (in the mid's frame,
+        // the upper bone points back along the mid's translation).
+        const Vec3 hinge = random_unit(rng);
+        const Quat q_mid = limb.locals[1].rotation;
+        const Vec3 upper = limb.locals[1].translation.normalized();
+        const Vec3 h_root = q_mid * hinge;
+        const Vec3 h_perp_root = (h_root - upper * h_root.dot(upper)).normalized();
+        if ((h_root - upper * h_root.dot(upper)).norm() < 0.1f) continue;
+        const Vec3 axis_in_mid = q_mid.conjugate() * h_perp_root;
+        // The reach on the cone: the lower bone's part across the hinge turns.
+        const Vec3 lower = q_mid * (limb.locals[2].translation.cwiseProduct(limb.locals[1].scale));
+        const float l1 = limb.l1, l2 = limb.l2;
+        const float m = (lower - h_perp_root * lower.dot(h_perp_root)).norm() * limb.locals[0].scale.x();
+        if (m < 0.2f * l2) continue;
+        const float far = std::sqrt(l1 * l1 + l2 * l2 + 2.0f * l1 * m);
+        const float near = std::sqrt(std::max(0.0f, l1 * l1 + l2 * l2 - 2.0f * l1 * m));
+        const Vec3 t_root =
+            limb.locals[0].translation + random_unit(rng) * uniform(rng, near + 0.05f * (far - near), 0.95f * far);
+        job.target_ms = transform_point(rc.matrix, t_root);
+        job.mid_hinge = &hinge;
+        TwoBoneIKOutput out;
+        REQUIRE(job.run(out).ok());
+        const auto fk = chain_fk(rc.matrix, apply(job, out));
+        const float len = length_ms(rc.matrix, limb.locals);
+        const float err = (position(fk[2]) - job.target_ms).norm();
+        INFO("trial " << trial << " error " << err << " length " << len);
+        CHECK(err <= 1e-5f * len);
+        CHECK(out.reached);
+        // The mid's correction leaves the hinge where it was: a turn about it and nothing else.
+        CHECK((out.mid_correction * axis_in_mid - axis_in_mid).norm() < 1e-5f);
+        const Vec3 a = to_root_space(rc.matrix, position(fk[0]));
+        const Vec3 b = to_root_space(rc.matrix, position(fk[1]));
+        const Vec3 c = to_root_space(rc.matrix, position(fk[2]));
+        CHECK((b - a).norm() == Approx(limb.l1).margin(1e-5f));
+        CHECK((c - b).norm() == Approx(limb.l2).margin(1e-5f));
+        ++solved;
+      }
+      CHECK(solved > 100);
+    }
+  }
+}
+
+TEST_CASE("two-bone IK with a mid hinge: a nearly straight, noisy incoming knee gives a smooth solve",
+          "[ik][two_bone]") {
+  // A knee hinged about x whose incoming angle passes through straight, with 1 mrad of noise about
+  // random axes each frame: the incoming triangle's plane then spins, the hinge does not.
+  const Vec3 hinge = Vec3::UnitX();
+  Limb limb;
+  limb.locals.resize(3);
+  limb.locals[1].translation = Vec3(0, -0.5f, 0);
+  limb.locals[2].translation = Vec3(0, -0.5f, 0);
+  const auto largest_step = [&](bool use_hinge) {
+    std::mt19937 noise(99);
+    double largest = 0.0;
+    Quat previous = Quat::Identity();
+    Vec3 bend;
+    bool have_bend = false;
+    for (int f = 0; f <= 120; ++f) {
+      const float angle = 0.03f * std::sin(0.05f * static_cast<float>(f));
+      const Quat jitter(Eigen::AngleAxisf(1e-3f, random_unit(noise)));
+      limb.locals[1].rotation = (Quat(Eigen::AngleAxisf(angle, hinge)) * jitter).normalized();
+      TwoBoneIK job = make_job(Mat4::Identity(), limb);
+      job.target_ms = Vec3(0, -0.8f, 0.1f);
+      job.mid_hinge = use_hinge ? &hinge : nullptr;
+      job.previous_bend_ms = have_bend ? &bend : nullptr;
+      TwoBoneIKOutput out;
+      REQUIRE(job.run(out).ok());
+      bend = out.bend_direction_ms;
+      have_bend = true;
+      const Quat knee = limb.locals[1].rotation * out.mid_correction;
+      if (f > 0) largest = std::max(largest, angle_between(previous, knee));
+      previous = knee;
+    }
+    return largest;
+  };
+  const double hinged = largest_step(true);
+  const double plane = largest_step(false);
+  INFO("largest per-frame knee turn: hinge " << hinged << " rad, incoming plane " << plane << " rad");
+  // The incoming angle moves by at most 1.5 mrad a frame, the noise by 2 mrad.
+  CHECK(hinged < 0.01);
+  CHECK(plane > 0.1);  // what the hinge is for
+}
+
+TEST_CASE("two-bone IK with a degenerate mid hinge falls back to the triangle, never NaN", "[ik][two_bone]") {
+  Limb straight;
+  straight.locals.resize(3);
+  straight.locals[1].translation = Vec3(0, -0.5f, 0);
+  straight.locals[2].translation = Vec3(0, -0.5f, 0);
+  Limb bent = straight;
+  bent.locals[2].translation = Vec3(0, -0.3f, 0.4f);
+  const std::vector<Vec3> hinges = {Vec3::Zero(), Vec3(0, 1, 0), Vec3(0, -1, 0), Vec3(1, 0, 0),
+                                    Vec3(0, -0.6f, 0.8f), Vec3(1e-30f, 0, 0), Vec3(1e20f, 0, 0)};
+  const std::vector<Vec3> targets = {Vec3::Zero(), Vec3(0, -1.0f, 0), Vec3(0, 1e6f, 0), Vec3(0, -0.5f, 0),
+                                     Vec3(0.3f, 0.2f, 0.1f)};
+  for (const RootCase& rc : root_cases())
+    for (const Limb* limb : {&straight, &bent})
+      for (const Vec3& h : hinges)
+        for (const Vec3& t : targets)
+          for (int mode = 0; mode < 3; ++mode) {
+            TwoBoneIK job = make_job(rc.matrix, *limb);
+            job.target_ms = transform_point(rc.matrix, t);
+            job.mid_hinge = &h;
+            job.bend_source = static_cast<BendSource>(mode);
+            job.soften = mode == 1 ? 0.97f : 1.0f;
+            job.stretch = mode == 2;
+            TwoBoneIKOutput out;
+            REQUIRE(job.run(out).ok());
+            INFO(rc.name << " hinge " << h.transpose() << " target " << t.transpose() << " mode " << mode);
+            CHECK((all_finite(out.root_correction) && all_finite(out.mid_correction) &&
+                   std::isfinite(out.distance_ms) && out.bend_direction_ms.allFinite()));
+            CHECK(std::abs(out.mid_correction.norm() - 1.0f) < 1e-4f);
+          }
+  TwoBoneIK job;
+  const Vec3 nan(std::numeric_limits<float>::quiet_NaN(), 0, 0);
+  job.mid_hinge = &nan;
+  CHECK(job.validate().error == IkError::non_finite_input);
+}

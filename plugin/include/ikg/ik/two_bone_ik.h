@@ -105,10 +105,23 @@ struct TwoBoneIK {
   // reached means distance_ms <= reach_tolerance * chain length (model space). Range > 0.
   float reach_tolerance = 1e-5f;
 
+  // --- hinge -----------------------------------------------------------------------------------
+  // (Last, so the settings above keep the layout run()'s screen loads them by.)
+  // The mid joint's hinge (a knee's or an elbow's axis): a direction in the mid's own frame (the
+  // frame mid_in_root.rotation turns into the root's), or nullptr. Given, the mid turns about it
+  // (made perpendicular to the upper bone) and the incoming bend side is the one it defines; the
+  // incoming triangle's plane is noise when the incoming limb is nearly straight, and a knee
+  // turning about it there pops. Its sign says which way the limb folds: a turn about +hinge
+  // swings the lower bone toward hinge x upper bone. A hinge along a bone falls back to the
+  // triangle. When the lower bone is not perpendicular to the hinge the full reach is a little
+  // shorter than the bone lengths' sum. Default nullptr.
+  const Vec3* mid_hinge = nullptr;
+
   // Rules checked, in order: every number finite; rotations unit (|q| within 1e-3 of 1);
   // root_parent_ms affine (last row 0 0 0 1) with |det| > 1e-12; weights in [0, 1];
   // pole_fade_angle in [0, pi/2]; soften in (0, 1]; stretch_start in (0, 1];
-  // stretch_max_scale in [1, 10]; reach_tolerance > 0; previous_bend_ms finite when given.
+  // stretch_max_scale in [1, 10]; reach_tolerance > 0; previous_bend_ms and mid_hinge finite
+  // when given.
   IkStatus validate() const;
 
   // Solves. Returns validate()'s status; on failure `out` holds identity corrections.
