@@ -28,22 +28,58 @@ bool inside(const PlannedContact& c, float t) {
   return c.end >= c.start ? (t >= c.start && t <= c.end) : (t >= c.start || t <= c.end);
 }
 
+// The clip sampled at its key rate: frame times and the local transforms of every frame.
+struct SampledClip {
+  std::vector<float> times;
+  std::vector<Transform> frames;  // times.size() x joints
+};
+
+SampledClip sample_frames(const Skeleton& skeleton, const Clip& clip) {
+  const int joints = skeleton.joint_count();
+  const float rate = key_rate(clip);
+  SampledClip out;
+  out.times = frame_times(clip, rate > 0.0f ? rate : 30.0f);
+  if (out.times.size() < 2) {
+    out.times = {0.0f, 1.0f / 30.0f};  // a single pose: one still frame
+  }
+  out.frames.resize(out.times.size() * idx(joints));
+  SamplingCache cache;
+  for (std::size_t f = 0; f < out.times.size(); ++f)
+    sample(clip, skeleton, out.times[f], cache,
+           std::span<Transform>(out.frames).subspan(f * idx(joints), idx(joints)));
+  return out;
+}
+
 }  // namespace
+
+Vec3 knee_hinge(const Skeleton& skeleton, const Clip& clip, int hip, int knee, int ankle) {
+  const SampledClip sampled = sample_frames(skeleton, clip);
+  const std::size_t joints = idx(skeleton.joint_count());
+  std::vector<Mat4> model(joints);
+  Vec3 sum = Vec3::Zero();
+  for (std::size_t f = 0; f < sampled.times.size(); ++f) {
+    local_to_model(skeleton, std::span<const Transform>(sampled.frames).subspan(f * joints, joints),
+                   model);
+    const Vec3 h = model[idx(hip)].col(3).head<3>();
+    const Vec3 k = model[idx(knee)].col(3).head<3>();
+    const Vec3 a = model[idx(ankle)].col(3).head<3>();
+    // The plane's normal unnormalised: its length is l1 l2 sin(bend), so frames with a straight
+    // knee, whose plane is noise, weigh least.
+    const Vec3 normal = (k - h).cross(a - k);
+    sum += Transform::from_matrix(model[idx(knee)]).rotation.conjugate() * normal;
+  }
+  const float n = sum.norm();
+  return n > 0.0f && std::isfinite(n) ? Vec3(sum / n) : Vec3(Vec3::Zero());
+}
 
 Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span<const int> feet,
                            std::span<const GivenContact> given, const FootPlanSettings& settings) {
   const int joints = skeleton.joint_count();
-  const float rate = key_rate(clip);
-  std::vector<float> times = frame_times(clip, rate > 0.0f ? rate : 30.0f);
-  if (times.size() < 2) {
-    times = {0.0f, 1.0f / 30.0f};  // a single pose: one still frame
-  }
+  const SampledClip sampled = sample_frames(skeleton, clip);
+  const std::vector<float>& times = sampled.times;
+  const std::vector<Transform>& frames = sampled.frames;
   const int n = static_cast<int>(times.size());
-  std::vector<Transform> frames(idx(n) * idx(joints));
-  SamplingCache cache;
-  for (int f = 0; f < n; ++f)
-    sample(clip, skeleton, times[idx(f)], cache,
-           std::span<Transform>(frames).subspan(idx(f) * idx(joints), idx(joints)));
+  const float rate = key_rate(clip);
 
   FootPlan plan;
   plan.start_time = times.front();
@@ -105,6 +141,11 @@ Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span
     const float u = (t - times[idx(a)]) / (times[idx(b)] - times[idx(a)]);
     return Vec3((1.0f - u) * points[k][idx(a)] + u * points[k][idx(b)]);
   };
+
+  for (const auto& p : points) {
+    plan.first_position.push_back(p.front());
+    plan.last_position.push_back(Vec3(p.back() - plan.velocity * (times.back() - times.front())));
+  }
 
   plan.contacts.assign(feet.size(), {});
   for (const DetectedContact& c : detected)
@@ -221,13 +262,31 @@ FootAtTime foot_at(const FootPlan& plan, int foot, float t) noexcept {
       out.next = i;
     }
   }
-  if (out.previous >= 0 && out.next >= 0 && since + until > 0.0f)
-    out.swing = smoothstep01(since / (since + until));
-  else
-    out.swing = out.next >= 0 && out.previous < 0 ? 1.0f : 0.0f;
-  if (out.previous < 0) out.previous = out.next;
-  if (out.next < 0) out.next = out.previous;
+  if (looping && since > 0.0f) {
+    // A neighbour reached across the seam lies in the loop before or after this one.
+    const PlannedContact& p = list[idx(out.previous)];
+    const PlannedContact& q = list[idx(out.next)];
+    out.previous_cycle = (p.end >= p.start ? p.end : p.end + period) > t + 1e-6f ? -1 : 0;
+    out.next_cycle = q.start < t - 1e-6f ? 1 : 0;
+  }
+  if (!looping) {
+    if (out.previous < 0) since = std::max(0.0f, t - plan.start_time);
+    if (out.next < 0) until = std::max(0.0f, end_time - t);
+  }
+  out.swing = since + until > 0.0f ? smoothstep01(since / (since + until)) : 0.0f;
   return out;
+}
+
+Vec3 swing_from(const FootPlan& plan, int foot, const FootAtTime& at) {
+  if (at.previous < 0) return plan.first_position[idx(foot)];
+  return plan.contacts[idx(foot)][idx(at.previous)].ground_position -
+         plan.velocity * (plan.period * static_cast<float>(at.previous_cycle));
+}
+
+Vec3 swing_to(const FootPlan& plan, int foot, const FootAtTime& at) {
+  if (at.next < 0) return plan.last_position[idx(foot)];
+  return plan.contacts[idx(foot)][idx(at.next)].ground_position -
+         plan.velocity * (plan.period * static_cast<float>(at.next_cycle));
 }
 
 std::vector<PinDesc> plan_params() {

@@ -55,6 +55,11 @@ struct FootPlan {
   float start_time = 0.0f;       // the clip's first frame time
   float period = 0.0f;           // duration of the loop (last - first frame time)
   bool looping = false;          // first and last frames agree
+  // Per foot: the contact point at the clip's first and last analysed frames, ground frame (where
+  // a swing of a clip that does not loop comes from before the first contact, or goes after the
+  // last).
+  std::vector<Vec3> first_position;
+  std::vector<Vec3> last_position;
 };
 
 // Where one foot stands at a time t.
@@ -65,10 +70,22 @@ struct FootAtTime {
   // t moved by whole periods so that it is continuous from `contact`'s ease-in through its
   // ease-out (a contact that wraps over the seam): the time for the ground frame.
   float contact_time = 0.0f;
-  int previous = -1;   // the contact before t (cyclic in a loop), -1 when none
-  int next = -1;       // the contact after t
-  float swing = 0.0f;  // 0 at previous's end, 1 at next's start (smoothstep)
+  // The swing's ends: the contact before t and the one after it (both the contact t is inside).
+  // In a loop they are cyclic, and previous_cycle / next_cycle say in which loop they lie (-1: the
+  // one before, 1: the one after), so their ground positions move by -velocity * period per
+  // loop. -1 when there is none (a clip that does not loop): the swing then runs from the clip's
+  // first frame, or to its last.
+  int previous = -1;
+  int next = -1;
+  int previous_cycle = 0;
+  int next_cycle = 0;
+  float swing = 0.0f;  // 0 at previous's end (or the clip's start), 1 at next's start (or its end)
 };
+
+// Where the swing of `at` comes from and goes to, ground frame: the neighbouring contacts'
+// planted positions moved to their loop, or the foot's own position at the clip's ends.
+Vec3 swing_from(const FootPlan& plan, int foot, const FootAtTime& at);
+Vec3 swing_to(const FootPlan& plan, int foot, const FootAtTime& at);
 
 // Analyses the clip (bound to the skeleton) at its key rate: contacts from detect_foot_contacts
 // or the given ones (a foot with given contacts is not detected), the ground velocity, and the
@@ -82,6 +99,11 @@ inline Vec3 planted_in_model(const FootPlan& plan, const PlannedContact& contact
                              float contact_time) {
   return contact.ground_position + plan.velocity * (contact_time - plan.start_time);
 }
+
+// The knee's hinge axis in the knee's own frame, over the whole clip: the mean normal of the
+// hip -> knee -> ankle plane, each frame weighted by the sine of its bend (a straight leg's plane
+// is noise). Its sign follows the bend: hip->knee x knee->ankle. Zero when the leg never bends.
+Vec3 knee_hinge(const Skeleton& skeleton, const Clip& clip, int hip, int knee, int ankle);
 
 // Allocation-free lookup for frame time t.
 FootAtTime foot_at(const FootPlan& plan, int foot, float t) noexcept;

@@ -20,6 +20,7 @@ namespace {
 constexpr int reported_feet = 4;  // feet with their own output pins
 enum OutputMode : std::int32_t { in_place = 0, root_motion = 1 };
 enum Legs : std::int32_t { two_bone = 0, targets_only = 1 };
+enum KneeAxis : std::int32_t { knee_from_clip = 0, knee_incoming = 1 };
 
 // The leg of one foot, bound at compile.
 struct Leg {
@@ -30,6 +31,7 @@ struct Leg {
   int contact = -1;  // the point held on the ground: the ankle or the toe
   std::vector<int> knee_path;   // hip's child ... knee
   std::vector<int> ankle_path;  // knee's child ... ankle
+  Vec3 hinge = Vec3::Zero();    // the knee's axis in its own frame (knee_axis clip); zero: none
 };
 
 // Per instance: the solver job per leg, the previous bend for its flip guard, and this frame's
@@ -156,6 +158,13 @@ class FootPlantNode final : public SkeletalControl {
                        .doc = "solve each leg with TwoBoneIK, or only compute the targets "
                               "(target_k, weight_k, normal_k) for a FullBodyIK after it",
                        .enum_values = {"two_bone", "targets_only"}},
+                      {.name = "knee_axis",
+                       .type = PinType::enum_,
+                       .default_value = std::string("clip"),
+                       .doc = "the axis TwoBoneIK turns each knee about: the knee's hinge found "
+                              "over the whole clip (stable where the source leg is nearly "
+                              "straight), or the incoming pose's hip-knee-ankle plane per frame",
+                       .enum_values = {"clip", "incoming"}},
                       {.name = "output",
                        .type = PinType::enum_,
                        .default_value = std::string("in_place"),
@@ -255,6 +264,7 @@ class FootPlantNode final : public SkeletalControl {
     output_velocity_out_ = ctx.output<PinType::vec3>("output_velocity");
 
     legs_mode_ = ctx.param<PinType::enum_>("legs");
+    const bool knee_from_clip_axis = ctx.param<PinType::enum_>("knee_axis") == knee_from_clip;
     output_ = ctx.param<PinType::enum_>("output");
     adjust_pelvis_ = ctx.param<PinType::bool_>("adjust_pelvis");
     max_extension_ = ctx.param<PinType::float_>("max_extension");
@@ -303,7 +313,12 @@ class FootPlantNode final : public SkeletalControl {
       return;
     }
     plan_ = std::move(*plan);
+    if (knee_from_clip_axis)
+      for (Leg& leg : legs_) leg.hinge = knee_hinge(skeleton, *clip, leg.hip, leg.knee, leg.ankle);
   }
+
+  // The ground the feet are planted on, for reports that measure heights on it.
+  const Ground* ground() const override { return &ground_; }
 
   void solve(EvalContext& ctx, PoseEdit& edit, NodeState* state) const noexcept override {
     auto& s = static_cast<FootPlantState&>(*state);
@@ -331,6 +346,7 @@ class FootPlantNode final : public SkeletalControl {
       return ground_.height_at(world.x(), world.z()) - source_ground_;
     };
 
+    const float align = std::clamp(ctx.in(align_weight_), 0.0f, 1.0f);
     // Each foot's target: its contact point lifted by the ground under it, blended toward the
     // planted position by the plant weight; the ankle moves as the contact point does.
     const std::size_t n = legs_.size();
@@ -342,11 +358,12 @@ class FootPlantNode final : public SkeletalControl {
       const FootAtTime at = foot_at(plan_, static_cast<int>(k), t);
       const auto& contacts = plan_.contacts[k];
       float lift = lift_at(source - drift);
-      if (at.previous >= 0 && at.next >= 0 && ground_.kind() == Ground::Kind::heightfield) {
-        // In the swing, ease from the last plant's ground offset to the next one's, so that a
-        // step edge under the swinging foot does not make it jump.
-        const float la = lift_at(contacts[static_cast<std::size_t>(at.previous)].ground_position);
-        const float lb = lift_at(contacts[static_cast<std::size_t>(at.next)].ground_position);
+      if (!contacts.empty() && ground_.kind() == Ground::Kind::heightfield) {
+        // In the swing, ease from the last plant's ground offset to the next one's (or to the
+        // ground where the foot is at the clip's ends), so that a step edge under the swinging
+        // foot does not make it jump.
+        const float la = lift_at(swing_from(plan_, static_cast<int>(k), at));
+        const float lb = lift_at(swing_to(plan_, static_cast<int>(k), at));
         lift = la + (lb - la) * at.swing;
       }
       Vec3 target = source + up * lift;
@@ -363,6 +380,21 @@ class FootPlantNode final : public SkeletalControl {
         lift += (plant_lift - lift) * at.weight;
         target += (planted - target) * at.weight;
         normal = ground_.normal_at(c.ground_position.x(), c.ground_position.z());
+      }
+      if (ground_.kind() == Ground::Kind::heightfield) {
+        // Never into the terrain: where the ankle or the toe (moved with the contact point, the
+        // foot turned to the slope as the legs will turn it) would end below it, such as the
+        // blend carrying a low foot over a step's edge, the foot rises to stand on it. It rises
+        // where the edge is, so it can pop there.
+        const Vec3 ankle = edit.model(leg.ankle).col(3).head<3>();
+        const Vec3 moved_ankle = ankle + (target - source);
+        const Quat tilt = Quat::Identity().slerp(at.weight * align, arc(up, normal));
+        for (const int point : {leg.ankle, leg.toe}) {
+          if (point < 0) continue;
+          const Vec3 p =
+              moved_ankle + tilt * (Vec3(edit.model(point).col(3).head<3>()) - ankle) - drift;
+          target.y() += std::max(0.0f, ground_.height_at(p.x(), p.z()) - p.y());
+        }
       }
       s.target[k] = target + (edit.model(leg.ankle).col(3).head<3>() - source);
       s.weight[k] = at.weight;
@@ -432,7 +464,6 @@ class FootPlantNode final : public SkeletalControl {
     }
 
     // The legs.
-    const float align = std::clamp(ctx.in(align_weight_), 0.0f, 1.0f);
     if (legs_mode_ == two_bone) {
       TwoBoneIK& job = s.job;
       for (std::size_t k = 0; k < n; ++k) {
@@ -448,6 +479,7 @@ class FootPlantNode final : public SkeletalControl {
         const Quat tilt = Quat::Identity().slerp(s.weight[k] * align, arc(up, s.normal[k]));
         job.target_rotation_ms = (tilt * incoming).normalized();
         job.previous_bend_ms = s.has_previous_bend[k] ? &s.previous_bend[k] : nullptr;
+        job.mid_hinge = leg.hinge.squaredNorm() > 0.0f ? &leg.hinge : nullptr;
         if (!job.validate()) continue;  // non-finite pose: leave the leg as it is
         TwoBoneIKOutput& out = s.out;
         job.run(out);

@@ -38,6 +38,8 @@ class GroundNode final : public Node {
     return d;
   }
 
+  const Ground* ground() const override { return &ground_; }
+
   void compile(NodeCompileContext& ctx) override {
     point_ = ctx.input<PinType::vec3>("point");
     height_ = ctx.output<PinType::float_>("height");

@@ -341,7 +341,7 @@ TEST_CASE("FootPlant: bad feet, contacts and bones are one line each", "[plugin]
 
 namespace ikg {
 
-TEST_CASE("FootPlant: CesiumMan and the Fox walk in place; skate falls by 90% in both output modes",
+TEST_CASE("FootPlant: CesiumMan and the Fox walk in place; skate falls by 90% in both output modes, no new pops",
           "[plugin][foot_plant]") {
   struct Case {
     std::string file, graph, clip;
@@ -424,9 +424,10 @@ TEST_CASE("FootPlant: CesiumMan and the Fox walk in place; skate falls by 90% in
                       << s.names[before->peak_acceleration_joint] << " frame "
                       << before->peak_acceleration_frame);
       CHECK(after->total_skate <= 0.1f * before->total_skate);
-      // Not yet asserted here: "no new pops" (issue 6). The knee's peak angular acceleration
-      // rises above the source's (CesiumMan 136 -> 366 rad/s^2 near the end of a stance, the
-      // Fox 818 -> 957); the walker's bound is asserted above.
+      // No new pops: where a source leg is nearly straight its hip-knee-ankle plane is noise, and
+      // a knee turned about it rose to 3x the source's peak (CesiumMan 124 -> 366 rad/s^2); the
+      // knee turns about its hinge found over the clip (knee_axis clip).
+      CHECK(after->peak_angular_acceleration <= 1.1f * before->peak_angular_acceleration);
       if (std::string(mode) == "_root_motion") {
         CHECK(ov.norm() == 0.0f);
         // Converted to root motion, a planted foot stands still in the world: 1 mm (in the
@@ -443,7 +444,7 @@ TEST_CASE("FootPlant: CesiumMan and the Fox walk in place; skate falls by 90% in
 namespace ikg {
 
 TEST_CASE(
-    "FootPlant: on the terrain sample's slope and steps, planted feet stand on the heightfield",
+    "FootPlant: on the terrain sample's slope and steps, planted feet stand on the heightfield, never in it",
     "[plugin][foot_plant]") {
   const Walker& w = walker();
   const Skeleton& s = w.skeleton;
@@ -471,9 +472,10 @@ TEST_CASE(
     const std::vector<FootContact> contacts = planted_runs(out, *g);
     REQUIRE(contacts.size() >= 2);
     std::vector<Mat4> a(static_cast<std::size_t>(joints)), b(static_cast<std::size_t>(joints));
-    int checked = 0;
+    int checked = 0, raised = 0;
     for (const FootContact& c : contacts) {
       const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
+      const int toe = s.find(c.foot == 0 ? "toe_l" : "toe_r");
       for (int f = c.first; f <= c.last; ++f) {
         local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
                        a);
@@ -481,13 +483,21 @@ TEST_CASE(
                        b);
         const Vec3 p = test::position(a[ankle]);
         const Vec3 q = test::position(b[ankle]);
-        INFO("frame " << f << " foot " << c.foot << " ground " << ground->height_at(p.x(), p.z()));
-        // Its height above the heightfield is the source's above flat ground.
-        CHECK(std::abs(ground->height_above(p) - q.y()) <= 1e-3f);
+        const float toe_above = ground->height_above(test::position(a[toe]));
+        INFO("frame " << f << " foot " << c.foot << " ground " << ground->height_at(p.x(), p.z())
+                      << " toe above it " << toe_above);
+        // On the heightfield: nothing below it, and the ankle at the source's height above flat
+        // ground, unless the toe stands on a higher tread, which then holds the foot up.
+        CHECK(toe_above >= -1e-3f);
+        CHECK(ground->height_above(p) >= q.y() - 1e-3f);
+        const bool ankle_at_source_height = std::abs(ground->height_above(p) - q.y()) <= 1e-3f;
+        CHECK((ankle_at_source_height || std::abs(toe_above) <= 1e-3f));
+        raised += ankle_at_source_height ? 0 : 1;
         ++checked;
       }
     }
     CHECK(checked > 10);
+    if (std::string(graph) == "walker_terrain_slope") CHECK(raised == 0);
   }
 }
 

@@ -309,9 +309,9 @@ namespace {
 
 // The walker baked by a terrain sample graph and measured on the terrain it plants it on
 // (terrain.exr, read here as the graph reads it, with the graph's ground_origin_z), and on the
-// plane y = 0.
+// plane y = 0 (both given: left to itself the report measures on the FootPlant node's ground).
 struct TerrainBake {
-  cli::QualityReport on_terrain, on_plane;
+  cli::QualityReport on_terrain, on_plane, by_graph;  // by_graph: on the ground the graph reports
 };
 
 TerrainBake bake_on_terrain(const std::string& name) {
@@ -345,9 +345,13 @@ TerrainBake bake_on_terrain(const std::string& name) {
   const BakeResult baked = bake(*graph, clips[0], BakeOptions{});
   auto on_terrain = cli::measure_bake(clips[0], **graph, &*file, baked, {}, "--feet", &*terrain);
   REQUIRE(on_terrain.ok());
-  auto on_plane = cli::measure_bake(clips[0], **graph, &*file, baked, {});
+  const Ground flat = Ground::plane(0.0f, Vec3::UnitY());
+  auto on_plane = cli::measure_bake(clips[0], **graph, &*file, baked, {}, "--feet", &flat);
   REQUIRE(on_plane.ok());
-  return TerrainBake{std::move(on_terrain->report), std::move(on_plane->report)};
+  auto by_graph = cli::measure_bake(clips[0], **graph, &*file, baked, {});
+  REQUIRE(by_graph.ok());
+  return TerrainBake{std::move(on_terrain->report), std::move(on_plane->report),
+                     std::move(by_graph->report)};
 }
 
 const char* const terrain_graphs[] = {"walker_terrain_slope.json", "walker_terrain_steps.json"};
@@ -376,16 +380,17 @@ TEST_CASE("quality report on the terrain sample: planted feet stand on the heigh
   }
 }
 
-// Known failure (FootPlant, reported): the last swing of the walker's root-motion clip has no next
-// contact in the clip to ease towards, so it is not lifted with the ground and goes into the
-// slope (17 cm, last frames) and the next step (9 cm). Passes while that holds; when FootPlant
-// lifts it, this fails: then drop the tag.
-TEST_CASE("terrain sample: no foot point goes into the heightfield at any frame (known failure)",
-          "[tools][quality][terrain][!shouldfail]") {
+// The last swing of a clip that does not loop eases toward the ground where the foot ends the
+// clip, and a foot the blend would carry into a step rises onto it.
+TEST_CASE("terrain sample: no foot point goes into the heightfield at any frame",
+          "[tools][quality][terrain]") {
   for (const char* name : terrain_graphs) {
     CAPTURE(name);
     const TerrainBake b = bake_on_terrain(name);
     CHECK(b.on_terrain.baked.max_penetration <= 0.001f);
+    // Left to itself the report measures on the FootPlant node's heightfield, the same one.
+    CHECK(b.by_graph.ground_from.find("FootPlant node \"plant\" heightfield") == 0);
+    CHECK(b.by_graph.baked.max_penetration == Approx(b.on_terrain.baked.max_penetration).margin(1e-6));
   }
 }
 
