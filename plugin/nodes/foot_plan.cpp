@@ -289,6 +289,63 @@ Vec3 swing_to(const FootPlan& plan, int foot, const FootAtTime& at) {
          plan.velocity * (plan.period * static_cast<float>(at.next_cycle));
 }
 
+float rise_from(const FootPlan& plan, int foot, const FootAtTime& at) {
+  return at.previous < 0 ? 0.0f : plan.contacts[idx(foot)][idx(at.previous)].rise;
+}
+
+float rise_to(const FootPlan& plan, int foot, const FootAtTime& at) {
+  return at.next < 0 ? 0.0f : plan.contacts[idx(foot)][idx(at.next)].rise;
+}
+
+void plan_terrain_rise(FootPlan& plan, const Skeleton& skeleton, const Clip& clip,
+                       std::span<const FootBones> feet, const Ground& ground,
+                       const TerrainRiseSettings& settings) {
+  const std::size_t joints = idx(skeleton.joint_count());
+  std::vector<Transform> local(joints);
+  std::vector<Mat4> model(joints);
+  SamplingCache cache;
+  const float rate = 2.0f * std::max(key_rate(clip), 30.0f);
+  const float period = plan.period;
+  const Vec3 up = Vec3::UnitY();
+  const float aligns[2] = {settings.align_min, settings.align_max};
+  for (std::size_t k = 0; k < feet.size() && k < plan.contacts.size(); ++k) {
+    const FootBones& foot = feet[k];
+    for (PlannedContact& c : plan.contacts[k]) {
+      c.rise = 0.0f;
+      const Vec3& g = c.ground_position;
+      const float ground_here = ground.height_at(g.x(), g.z());
+      const Vec3 normal = ground.normal_at(g.x(), g.z());
+      Quat slope = Quat::FromTwoVectors(up, normal);
+      if (!slope.coeffs().allFinite()) slope = Quat::Identity();
+      slope.normalize();
+      const float length = forward(c.start, c.end, period, plan.looping && c.end < c.start);
+      const int steps = std::max(1, static_cast<int>(std::ceil(length * rate)));
+      for (int i = 0; i <= steps; ++i) {
+        float t = c.start + length * static_cast<float>(i) / static_cast<float>(steps);
+        if (plan.looping && period > 0.0f && t > plan.start_time + period) t -= period;
+        sample(clip, skeleton, t, cache, local);
+        local_to_model(skeleton, local, model);
+        const Vec3 point = model[idx(foot.contact)].col(3).head<3>();
+        const Vec3 ankle = model[idx(foot.ankle)].col(3).head<3>();
+        // Where FootPlant puts the contact point: over its planted position, at the source's
+        // height above its flat ground (or the planted one's), on the terrain there.
+        const float above = (settings.hold_height ? g.y() : point.y()) - settings.source_ground;
+        const Vec3 planted(g.x(), ground_here + above, g.z());
+        const Vec3 moved_ankle = planted + (ankle - point);
+        for (const float align : aligns) {
+          const Quat tilt = Quat::Identity().slerp(std::clamp(align, 0.0f, 1.0f), slope);
+          for (const int bone : {foot.ankle, foot.toe}) {
+            if (bone < 0) continue;
+            const Vec3 p = moved_ankle + tilt * (Vec3(model[idx(bone)].col(3).head<3>()) - ankle);
+            const float below = ground.height_at(p.x(), p.z()) - p.y();
+            if (std::isfinite(below)) c.rise = std::max(c.rise, below);
+          }
+        }
+      }
+    }
+  }
+}
+
 std::vector<PinDesc> plan_params() {
   return {
       {.name = "clip",

@@ -9,6 +9,7 @@
 #include "ikg/graph/node.h"
 #include "ikg/runtime/clip.h"
 #include "ikg/runtime/foot_contacts.h"
+#include "ikg/runtime/ground.h"
 #include "ikg/runtime/result.h"
 #include "ikg/runtime/skeleton.h"
 
@@ -47,6 +48,9 @@ struct PlannedContact {
   // p - velocity * (t - start_time), t unwrapped across the seam), and the source's height of the
   // contact point above its ground there.
   Vec3 ground_position = Vec3::Zero();
+  // How far the planted foot stands above the source's height over the terrain, the same all
+  // through the contact (plan_terrain_rise): 0 on flat ground.
+  float rise = 0.0f;
 };
 
 struct FootPlan {
@@ -86,12 +90,42 @@ struct FootAtTime {
 // planted positions moved to their loop, or the foot's own position at the clip's ends.
 Vec3 swing_from(const FootPlan& plan, int foot, const FootAtTime& at);
 Vec3 swing_to(const FootPlan& plan, int foot, const FootAtTime& at);
+// The planned rises of those two contacts (0 at the clip's ends), which the swing eases between.
+float rise_from(const FootPlan& plan, int foot, const FootAtTime& at);
+float rise_to(const FootPlan& plan, int foot, const FootAtTime& at);
 
 // Analyses the clip (bound to the skeleton) at its key rate: contacts from detect_foot_contacts
 // or the given ones (a foot with given contacts is not detected), the ground velocity, and the
 // planted positions. feet: the contact point of each foot (the ankle). An Error is one line.
 Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span<const int> feet,
                            std::span<const GivenContact> given, const FootPlanSettings& settings);
+
+// The bones of one foot the terrain must not swallow.
+struct FootBones {
+  int contact = -1;  // the point held on the ground (the ankle or the toe)
+  int ankle = -1;
+  int toe = -1;  // -1: none
+};
+
+struct TerrainRiseSettings {
+  float source_ground = 0.0f;  // FootPlanSettings::source_ground
+  // FootPlant's hold_height: the planted foot keeps its planted height, not the source's.
+  bool hold_height = false;
+  // How far a planted foot turns to the slope (FootPlant's align_weight). A linked input may vary
+  // per frame: both ends of its range are tried.
+  float align_min = 1.0f;
+  float align_max = 1.0f;
+};
+
+// Sets each contact's rise: the least height its planted foot must stand above the source's
+// height over the terrain so that the ankle and the toe, the foot turned to the slope as the leg
+// will turn it, are on or above `ground` at every moment of the contact. The whole contact is
+// known, so the foot stands at one height through it rather than rising per frame, where an edge
+// reaches it (a pop). Time is sampled at twice the clip's key rate (at least 60 per second) and at
+// both ends of the contact.
+void plan_terrain_rise(FootPlan& plan, const Skeleton& skeleton, const Clip& clip,
+                       std::span<const FootBones> feet, const Ground& ground,
+                       const TerrainRiseSettings& settings);
 
 // A contact's planted position in the source's model space at `contact_time` (FootAtTime's): the
 // ground frame carried along by the ground's travel since the clip's first frame.

@@ -28,7 +28,7 @@ struct Leg {
   int knee = -1;
   int ankle = -1;
   int toe = -1;
-  int contact = -1;  // the point held on the ground: the ankle or the toe
+  int contact = -1;             // the point held on the ground: the ankle or the toe
   std::vector<int> knee_path;   // hip's child ... knee
   std::vector<int> ankle_path;  // knee's child ... ankle
   Vec3 hinge = Vec3::Zero();    // the knee's axis in its own frame (knee_axis clip); zero: none
@@ -313,6 +313,21 @@ class FootPlantNode final : public SkeletalControl {
       return;
     }
     plan_ = std::move(*plan);
+    // On terrain, each contact's height is planned over the whole contact, so that a toe reaching
+    // over a step's edge lifts the foot for all of it, eased in through the swing before it.
+    if (ground_.kind() == Ground::Kind::heightfield) {
+      std::vector<FootBones> bones;
+      for (const Leg& leg : legs_) bones.push_back({leg.contact, leg.ankle, leg.toe});
+      TerrainRiseSettings rise;
+      rise.source_ground = source_ground_;
+      rise.hold_height = hold_height_;
+      rise.align_min = 0.0f;
+      rise.align_max = 1.0f;
+      if (const PinValue* align = ctx.constant("align_weight"))
+        if (const float* value = std::get_if<float>(align))
+          rise.align_min = rise.align_max = std::clamp(*value, 0.0f, 1.0f);
+      plan_terrain_rise(plan_, skeleton, *clip, bones, ground_, rise);
+    }
     if (knee_from_clip_axis)
       for (Leg& leg : legs_) leg.hinge = knee_hinge(skeleton, *clip, leg.hip, leg.knee, leg.ankle);
   }
@@ -359,11 +374,14 @@ class FootPlantNode final : public SkeletalControl {
       const auto& contacts = plan_.contacts[k];
       float lift = lift_at(source - drift);
       if (!contacts.empty() && ground_.kind() == Ground::Kind::heightfield) {
-        // In the swing, ease from the last plant's ground offset to the next one's (or to the
-        // ground where the foot is at the clip's ends), so that a step edge under the swinging
-        // foot does not make it jump.
-        const float la = lift_at(swing_from(plan_, static_cast<int>(k), at));
-        const float lb = lift_at(swing_to(plan_, static_cast<int>(k), at));
+        // In the swing, ease from the last plant's ground offset and rise to the next one's (or
+        // to the ground where the foot is at the clip's ends), so that a step edge under the
+        // swinging foot does not make it jump: the same quintic as the plant weight, so the
+        // height's velocity and acceleration stay continuous where the swing meets the plants.
+        const float la = lift_at(swing_from(plan_, static_cast<int>(k), at)) +
+                         rise_from(plan_, static_cast<int>(k), at);
+        const float lb = lift_at(swing_to(plan_, static_cast<int>(k), at)) +
+                         rise_to(plan_, static_cast<int>(k), at);
         lift = la + (lb - la) * at.swing;
       }
       Vec3 target = source + up * lift;
@@ -375,17 +393,19 @@ class FootPlantNode final : public SkeletalControl {
         Vec3 planted = planted_in_model(plan_, c, at.contact_time) + travel;
         const float ground_here = ground_.height_at(c.ground_position.x(), c.ground_position.z());
         const float above = (hold_height_ ? c.ground_position.y() : source.y()) - source_ground_;
-        planted.y() = ground_here + above;
-        const float plant_lift = ground_here - source_ground_;
+        planted.y() = ground_here + above + c.rise;
+        const float plant_lift = ground_here - source_ground_ + c.rise;
         lift += (plant_lift - lift) * at.weight;
         target += (planted - target) * at.weight;
         normal = ground_.normal_at(c.ground_position.x(), c.ground_position.z());
       }
       if (ground_.kind() == Ground::Kind::heightfield) {
-        // Never into the terrain: where the ankle or the toe (moved with the contact point, the
-        // foot turned to the slope as the legs will turn it) would end below it, such as the
-        // blend carrying a low foot over a step's edge, the foot rises to stand on it. It rises
-        // where the edge is, so it can pop there.
+        // The last guard, never into the terrain: where the ankle or the toe (moved with the
+        // contact point, the foot turned to the slope as the legs will turn it) would still end
+        // below it, the foot rises to stand on it. The planned rise keeps planted feet clear, so
+        // this only acts on what the plan did not see (a swing the source carries low over an
+        // edge, a pose that differs from the clip planned from); it rises where the edge is, so
+        // it can pop there.
         const Vec3 ankle = edit.model(leg.ankle).col(3).head<3>();
         const Vec3 moved_ankle = ankle + (target - source);
         const Quat tilt = Quat::Identity().slerp(at.weight * align, arc(up, normal));
@@ -411,7 +431,9 @@ class FootPlantNode final : public SkeletalControl {
     if (adjust_pelvis_ && pelvis_ >= 0 && n > 0) {
       pelvis_offset = lowest_lift;
       // Hip and reach of leg k, before the pelvis moves.
-      const auto hip_of = [&](std::size_t k) { return Vec3(edit.model(legs_[k].hip).col(3).head<3>()); };
+      const auto hip_of = [&](std::size_t k) {
+        return Vec3(edit.model(legs_[k].hip).col(3).head<3>());
+      };
       const auto reach_of = [&](std::size_t k) {
         const Leg& leg = legs_[k];
         const Vec3 hip = hip_of(k);

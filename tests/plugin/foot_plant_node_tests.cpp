@@ -1,5 +1,6 @@
 // The FootPlant and FootContacts nodes on the bundled walker: skate removed, nothing else broken,
 // in-place clips in both output modes, terrain, written contacts, and bad graphs.
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -18,23 +19,8 @@ namespace ikg {
 namespace {
 
 using test::ik_registry;
-
-struct Walker {
-  GltfDocument doc;
-  Skeleton skeleton;
-  std::vector<Clip> clips;
-};
-
-const Walker& walker() {
-  static const Walker w = [] {
-    auto doc = load_gltf(test::sample_character());
-    REQUIRE(doc);
-    Walker out{*doc, doc->skeletons[0], {}};
-    out.clips.push_back(bind(doc->clips[0], out.skeleton));
-    return out;
-  }();
-  return w;
-}
+using test::walker;
+using test::Walker;
 
 std::string graph_text(const std::string& before, const std::string& plant_fields,
                        const std::string& input = "@clip") {
@@ -48,7 +34,6 @@ std::string graph_text(const std::string& before, const std::string& plant_field
       "out": {"type": "OutputPose", "pose": "@plant"}}})";
 }
 
-// The walker held in place: its root's travel removed, so the stance feet slide backwards.
 // The walker held in place (its root's travel removed, so the stance feet slide backwards),
 // baked to a file and read back: FootPlant plans from the clip itself.
 const Walker& in_place_walker() {
@@ -341,8 +326,10 @@ TEST_CASE("FootPlant: bad feet, contacts and bones are one line each", "[plugin]
 
 namespace ikg {
 
-TEST_CASE("FootPlant: CesiumMan and the Fox walk in place; skate falls by 90% in both output modes, no new pops",
-          "[plugin][foot_plant]") {
+TEST_CASE(
+    "FootPlant: CesiumMan and the Fox walk in place; skate falls by 90% in both output modes, no "
+    "new pops",
+    "[plugin][foot_plant]") {
   struct Case {
     std::string file, graph, clip;
   };
@@ -444,7 +431,8 @@ TEST_CASE("FootPlant: CesiumMan and the Fox walk in place; skate falls by 90% in
 namespace ikg {
 
 TEST_CASE(
-    "FootPlant: on the terrain sample's slope and steps, planted feet stand on the heightfield, never in it",
+    "FootPlant: on the terrain sample's slope and steps, planted feet stand on the heightfield at "
+    "one planned height per contact, never in it, with no new pops",
     "[plugin][foot_plant]") {
   const Walker& w = walker();
   const Skeleton& s = w.skeleton;
@@ -476,6 +464,9 @@ TEST_CASE(
     for (const FootContact& c : contacts) {
       const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
       const int toe = s.find(c.foot == 0 ? "toe_l" : "toe_r");
+      // The ankle's height above the terrain over the source's above flat ground: the contact's
+      // rise, one value for the whole contact. Its least clearance: how near a foot point comes.
+      float low_rise = 1e9f, high_rise = -1e9f, clearance = 1e9f;
       for (int f = c.first; f <= c.last; ++f) {
         local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
                        a);
@@ -484,20 +475,39 @@ TEST_CASE(
         const Vec3 p = test::position(a[ankle]);
         const Vec3 q = test::position(b[ankle]);
         const float toe_above = ground->height_above(test::position(a[toe]));
+        const float ankle_above = ground->height_above(p);
         INFO("frame " << f << " foot " << c.foot << " ground " << ground->height_at(p.x(), p.z())
-                      << " toe above it " << toe_above);
-        // On the heightfield: nothing below it, and the ankle at the source's height above flat
-        // ground, unless the toe stands on a higher tread, which then holds the foot up.
+                      << " ankle above it " << ankle_above << " toe above it " << toe_above);
         CHECK(toe_above >= -1e-3f);
-        CHECK(ground->height_above(p) >= q.y() - 1e-3f);
-        const bool ankle_at_source_height = std::abs(ground->height_above(p) - q.y()) <= 1e-3f;
-        CHECK((ankle_at_source_height || std::abs(toe_above) <= 1e-3f));
-        raised += ankle_at_source_height ? 0 : 1;
+        CHECK(ankle_above >= -1e-3f);
+        low_rise = std::min(low_rise, ankle_above - q.y());
+        high_rise = std::max(high_rise, ankle_above - q.y());
+        clearance = std::min({clearance, toe_above, ankle_above});
         ++checked;
       }
+      INFO("contact of foot " << c.foot << " frames " << c.first << ".." << c.last << ": rise "
+                              << low_rise << ".." << high_rise << " m, least clearance "
+                              << clearance << " m");
+      CHECK(low_rise >= -1e-3f);
+      CHECK(high_rise - low_rise <= 1e-3f);  // no rise per frame: one height per contact
+      // A raised foot rises no further than it must: at some moment a foot point stands on it.
+      if (high_rise > 1e-3f) CHECK(clearance <= 1e-3f);
+      raised += high_rise > 1e-3f ? 1 : 0;
     }
     CHECK(checked > 10);
+    // On the slope the toes never reach over the ground; on the steps a planted heel's toe lies
+    // over the next tread, so that contact stands higher.
     if (std::string(graph) == "walker_terrain_slope") CHECK(raised == 0);
+    if (std::string(graph) == "walker_terrain_steps") CHECK(raised > 0);
+
+    // No new pops: the peak joint angular acceleration within 10% of the source's.
+    const MotionMetrics before = metrics(s, src.clip, nullptr, contacts, Vec3::Zero());
+    const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero());
+    INFO("peak angular acceleration: source "
+         << before.peak_angular_acceleration << ", planted " << after.peak_angular_acceleration
+         << " rad/s2 (" << s.names[after.peak_acceleration_joint] << ", frame "
+         << after.peak_acceleration_frame << ")");
+    CHECK(after.peak_angular_acceleration <= 1.1f * before.peak_angular_acceleration);
   }
 }
 
@@ -530,14 +540,18 @@ PlantedLegs planted_legs(const BakeResult& r, const CompiledGraphPtr& g, const S
     };
     for (std::size_t f = 0; f < planted.values.size(); ++f) {
       if (planted.values[f] == 0.0f) continue;
-      local_to_model(s, std::span<const Transform>(r.clip.frames).subspan(f * joints, joints), model);
-      local_to_model(s, std::span<const Transform>(source.clip.frames).subspan(f * joints, joints), src);
+      local_to_model(s, std::span<const Transform>(r.clip.frames).subspan(f * joints, joints),
+                     model);
+      local_to_model(s, std::span<const Transform>(source.clip.frames).subspan(f * joints, joints),
+                     src);
       const Vec3 want(target.values[3 * f], target.values[3 * f + 1], target.values[3 * f + 2]);
       out.miss = std::max(out.miss, (at(model, 2) - want).norm());
-      const float length = (at(model, 1) - at(model, 0)).norm() + (at(model, 2) - at(model, 1)).norm();
+      const float length =
+          (at(model, 1) - at(model, 0)).norm() + (at(model, 2) - at(model, 1)).norm();
       const float source_extension = (at(src, 2) - at(src, 0)).norm() / length;
       const float extension = (at(model, 2) - at(model, 0)).norm() / length;
-      out.over_extension = std::max(out.over_extension, extension - std::max(allowed, source_extension));
+      out.over_extension =
+          std::max(out.over_extension, extension - std::max(allowed, source_extension));
     }
   }
   return out;
@@ -545,8 +559,10 @@ PlantedLegs planted_legs(const BakeResult& r, const CompiledGraphPtr& g, const S
 
 }  // namespace
 
-TEST_CASE("FootPlant: shift_pelvis moves the pelvis sideways so planted legs reach without over-extending",
-          "[plugin][foot_plant]") {
+TEST_CASE(
+    "FootPlant: shift_pelvis moves the pelvis sideways so planted legs reach without "
+    "over-extending",
+    "[plugin][foot_plant]") {
   const Walker& w = walker();
   const Skeleton& s = w.skeleton;
   const BakeResult source =
@@ -577,7 +593,8 @@ TEST_CASE("FootPlant: shift_pelvis moves the pelvis sideways so planted legs rea
   // The shift is horizontal: with no drop on flat ground the pelvis keeps the source's height.
   const int pelvis = s.find("hips");
   for (std::size_t f = 0; f < shifted_bake.clip.times.size(); ++f) {
-    const std::size_t i = f * static_cast<std::size_t>(s.joint_count()) + static_cast<std::size_t>(pelvis);
+    const std::size_t i =
+        f * static_cast<std::size_t>(s.joint_count()) + static_cast<std::size_t>(pelvis);
     CHECK(shifted_bake.clip.frames[i].translation.y() ==
           Approx(capped_bake.clip.frames[i].translation.y()).margin(1e-6));
   }
@@ -587,7 +604,8 @@ TEST_CASE("FootPlant: shift_pelvis moves the pelvis sideways so planted legs rea
 
 namespace ikg {
 
-TEST_CASE("FootPlant: contact toe finds and holds the toes, the heels lift about them", "[plugin][foot_plant]") {
+TEST_CASE("FootPlant: contact toe finds and holds the toes, the heels lift about them",
+          "[plugin][foot_plant]") {
   const Walker& w = walker();
   const Skeleton& s = w.skeleton;
   const CompiledGraphPtr g = test::compile_ok(R"({"ikgraph": 1, "nodes": {
@@ -628,18 +646,19 @@ TEST_CASE("FootPlant: contact toe finds and holds the toes, the heels lift about
   for (const FootContact& c : contacts) {
     float low = 1e9f, high = -1e9f;
     for (int f = c.first; f <= c.last; ++f) {
-      local_to_model(s, std::span<const Transform>(out.clip.frames)
-                            .subspan(static_cast<std::size_t>(f * s.joint_count()),
-                                     static_cast<std::size_t>(s.joint_count())),
+      local_to_model(s,
+                     std::span<const Transform>(out.clip.frames)
+                         .subspan(static_cast<std::size_t>(f * s.joint_count()),
+                                  static_cast<std::size_t>(s.joint_count())),
                      model);
-      const float y = model[static_cast<std::size_t>(s.find(c.foot == 0 ? "foot_l" : "foot_r"))](1, 3);
+      const float y =
+          model[static_cast<std::size_t>(s.find(c.foot == 0 ? "foot_l" : "foot_r"))](1, 3);
       low = std::min(low, y);
       high = std::max(high, y);
     }
     heel_lifted = heel_lifted || high - low > 0.01f;
   }
   CHECK(heel_lifted);
-
 }
 
 }  // namespace ikg
