@@ -21,6 +21,8 @@ namespace {
 
 using test::ik_registry;
 using test::position;
+using test::walker;
+using test::Walker;
 
 std::string body_graph(const std::string& fields) {
   return R"({"ikgraph": 1, "nodes": {
@@ -297,23 +299,6 @@ TEST_CASE("FullBodyIK: a support_weight pin no point uses is an error",
                                skeleton, clips, ik_registry());
   REQUIRE(lines.size() == 1);
   CHECK(lines[0].find("support[0].weight_pin") != std::string::npos);
-}
-
-// The bundled walker, read from the built samples.
-struct Walker {
-  Skeleton skeleton;
-  std::vector<Clip> clips;
-};
-
-const Walker& walker() {
-  static const Walker w = [] {
-    auto doc = load_gltf(test::sample_character());
-    REQUIRE(doc);
-    Walker out{doc->skeletons[0], {}};
-    out.clips.push_back(bind(doc->clips[0], out.skeleton));
-    return out;
-  }();
-  return w;
 }
 
 std::string read_text(const std::filesystem::path& path) {
