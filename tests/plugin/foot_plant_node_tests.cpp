@@ -2,6 +2,7 @@
 // in-place clips in both output modes, terrain, written contacts, and bad graphs.
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -509,6 +510,111 @@ TEST_CASE(
          << after.peak_acceleration_frame << ")");
     CHECK(after.peak_angular_acceleration <= 1.1f * before.peak_angular_acceleration);
   }
+}
+
+}  // namespace ikg
+
+namespace ikg {
+
+// Property: on random flights of steps up and down (fixed seed), whatever the treads under the
+// toes, each contact stands at one height, the least that keeps its ankle and toe on the terrain,
+// no foot point goes into it at any frame, and the terrain adds no pops to the planting.
+TEST_CASE(
+    "FootPlant: on random steps (fixed seed) each contact stands at its least height, "
+    "nothing goes into the terrain, the terrain adds no pops",
+    "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  const int joints = s.joint_count();
+  const BakeResult src =
+      bake_graph(test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry()));
+  // Pops are bounded against the same planting on flat ground: the terrain must add none. (On
+  // flat ground the pelvis drop, a per-frame maximum over the legs, already lifts the walker's
+  // peak to 1.05x the source's; a draw that reshapes that drop by a few millimetres reaches
+  // 1.11x.)
+  const BakeResult flat =
+      bake_graph(test::compile_ok(graph_text("", ""), s, w.clips, ik_registry()));
+  const float flat_peak =
+      metrics(s, flat.clip, &src.clip, {}, Vec3::Zero()).peak_angular_acceleration;
+  const float source_peak =
+      metrics(s, src.clip, nullptr, {}, Vec3::Zero()).peak_angular_acceleration;
+  CHECK(flat_peak <= 1.1f * source_peak);
+  test::TempDir dir("ikg_random_steps");
+  std::mt19937 rng(6);
+  std::uniform_int_distribution<int> riser_count(2, 4);
+  std::uniform_int_distribution<int> riser_cm(-10, 130);  // along the walk, z from -0.1 to 1.3 m
+  std::uniform_int_distribution<int> rise_mm(-60, 80);
+  int raised_contacts = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    // One texel across (constant along x), 1 cm along z from -0.5 to 1.5 m.
+    Heightfield field;
+    field.width = 1;
+    field.height = 201;
+    field.origin = Vec2(0.0f, -0.5f);
+    field.size = Vec2(0.0f, 2.0f);
+    field.heights.assign(static_cast<std::size_t>(field.height), 0.0f);
+    const int risers = riser_count(rng);
+    std::string layout;
+    for (int r = 0; r < risers; ++r) {
+      const int at = riser_cm(rng);
+      const float rise = 0.001f * static_cast<float>(rise_mm(rng));
+      layout += " " + std::to_string(rise) + " m at z " + std::to_string(at) + " cm;";
+      for (int row = at + 50; row < field.height; ++row)
+        field.heights[static_cast<std::size_t>(row)] += rise;
+    }
+    INFO("trial " << trial << ": steps" << layout);
+    const std::filesystem::path file = dir / ("steps_" + std::to_string(trial) + ".exr");
+    REQUIRE(write_heightfield(file, field));
+    auto ground = Ground::heightfield(field);
+    REQUIRE(ground);
+    const CompiledGraphPtr g =
+        test::compile_ok(graph_text("", R"("ground": "heightfield", "ground_heightfield": ")" +
+                                            file.string() + "\""),
+                         s, w.clips, ik_registry());
+    const BakeResult out = bake_graph(g);
+    const std::vector<FootContact> contacts = planted_runs(out, g);
+    REQUIRE(contacts.size() >= 2);
+    std::vector<Mat4> a(static_cast<std::size_t>(joints)), b(static_cast<std::size_t>(joints));
+    // Every frame: no ankle or toe below the terrain.
+    float deepest = 0.0f;
+    for (int f = 0; f < static_cast<int>(out.clip.times.size()); ++f) {
+      local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints), a);
+      for (const char* bone : {"foot_l", "toe_l", "foot_r", "toe_r"})
+        deepest = std::min(deepest, ground->height_above(test::position(a[s.find(bone)])));
+    }
+    CHECK(deepest >= -1e-3f);
+    for (const FootContact& c : contacts) {
+      const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
+      const int toe = s.find(c.foot == 0 ? "toe_l" : "toe_r");
+      float low_rise = 1e9f, high_rise = -1e9f, clearance = 1e9f;
+      for (int f = c.first; f <= c.last; ++f) {
+        local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
+                       a);
+        local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints),
+                       b);
+        const float ankle_above = ground->height_above(test::position(a[ankle]));
+        const float rise = ankle_above - test::position(b[ankle]).y();
+        low_rise = std::min(low_rise, rise);
+        high_rise = std::max(high_rise, rise);
+        clearance =
+            std::min({clearance, ankle_above, ground->height_above(test::position(a[toe]))});
+      }
+      INFO("contact of foot " << c.foot << " frames " << c.first << ".." << c.last << ": rise "
+                              << low_rise << ".." << high_rise << " m, least clearance "
+                              << clearance << " m");
+      CHECK(low_rise >= -1e-3f);
+      CHECK(high_rise - low_rise <= 1e-3f);
+      if (high_rise > 1e-3f) CHECK(clearance <= 1e-3f);
+      raised_contacts += high_rise > 1e-3f ? 1 : 0;
+    }
+    const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero());
+    INFO("peak angular acceleration: source "
+         << source_peak << ", planted on flat ground " << flat_peak << ", planted "
+         << after.peak_angular_acceleration << " rad/s2 (" << s.names[after.peak_acceleration_joint]
+         << ", frame " << after.peak_acceleration_frame << ")");
+    CHECK(after.peak_angular_acceleration <= 1.1f * flat_peak);
+  }
+  CHECK(raised_contacts > 0);  // the draw does put toes over higher treads
 }
 
 }  // namespace ikg
