@@ -5,6 +5,8 @@
 #include <sys/resource.h>
 
 #include <chrono>
+#include <cstdint>
+#include <initializer_list>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -88,23 +90,24 @@ Usage usage_now() {
   return Usage{seconds(u.ru_utime) + seconds(u.ru_stime), double(u.ru_minflt)};
 }
 
-// How the memory a bake writes its 16 x 1.5 MB of frames into is found.
+// How the memory a bake's smaller buffers (graphs, poses, traces) come from. The frames
+// themselves, 16 x 1.5 MB, are LargeVectors: always freshly mapped on huge pages, whichever this
+// is.
 enum class Memory {
-  // Reused: what earlier bakes freed stays in the process, so a bake touches no fresh page (the
-  // bake's own work).
+  // Reused: what earlier bakes freed stays in the process (the bake's own work).
   reused,
-  // Fresh: every bake writes into newly mapped pages, as one `ikgraph bake` process does (each
-  // first touch is a page fault, ~14 us each on the 2-core VM measured).
+  // Fresh: every buffer glibc maps itself (>= 128 KiB) is mapped anew, as in one `ikgraph bake`
+  // process, where each first touch of a 4 KiB page is a fault (~14 us each on the 2-core VM).
   fresh,
 };
 
 // glibc's defaults make the two thread counts unequal: its mmap and trim thresholds adapt to what
 // was freed before, and each thread bakes into its own arena, so how many of a bake's pages are
-// fresh depends on the thread count and on the bakes before it (one run: 5.9k faults per bake on
-// one thread, 1.6k on two). Fixed thresholds make it the same for both: reused, freed memory stays
-// in the arenas; fresh, every large buffer is mapped anew and unmapped when freed. This sets the
-// process's allocator for the benchmarks that run after these too, and fresh memory must be
-// measured before reused memory (pages freed into the arenas stay there): false when it was not.
+// fresh depends on the thread count and on the bakes before it. Fixed thresholds make it the same
+// for both: reused, freed memory stays in the arenas; fresh, every large buffer is mapped anew and
+// unmapped when freed. This sets the process's allocator for the benchmarks that run after these
+// too, and fresh memory must be measured before reused memory (pages freed into the arenas stay
+// there): false when it was not.
 bool fix_allocator(Memory memory) {
   static bool reusing = false;
   if (memory == Memory::reused) {
@@ -134,57 +137,58 @@ double bake_seconds(const std::vector<BakeTask>& tasks, int threads, Usage& usag
   return seconds;
 }
 
-// The allocator for `memory`, and one untimed bake per thread count (every arena the timed bakes
-// use then exists and, for reused memory, holds their pages).
-bool warm_up(benchmark::State& state, const std::vector<BakeTask>& tasks, Memory memory) {
+// The 16-clip bake on each of `counts` threads in turn, every iteration: alternating spreads the
+// machine's load over the counts alike. The time is the last count's; cpu_ms and faults per bake
+// (suffixed with the count when there are several) say whether the counts did the same work, and
+// `speedup` is the first count's time over the last's.
+void bake_library(benchmark::State& state, std::initializer_list<int> counts, Memory memory) {
+  const auto tasks = library_tasks(library());
   if (!fix_allocator(memory)) {
     state.SkipWithError("fresh memory after reused memory in one process: run it first or alone");
-    return false;
+    return;
   }
-  Usage ignored;
-  for (int threads : {1, 2}) bake_seconds(tasks, threads, ignored);
-  return true;
-}
-
-void set_usage_counters(benchmark::State& state, const Usage& u, const std::string& suffix) {
-  state.counters["cpu_ms" + suffix] =
-      benchmark::Counter(1e3 * u.cpu_seconds, benchmark::Counter::kAvgIterations);
-  state.counters["faults" + suffix] =
-      benchmark::Counter(u.faults, benchmark::Counter::kAvgIterations);
-}
-
-// Wall time of the 16-clip bake on state.range(0) threads, memory reused (range(1) = 0) or fresh
-// (1); cpu_ms and faults per bake say whether the two counts did the same work.
-void BM_BakeClips(benchmark::State& state) {
-  const auto tasks = library_tasks(library());
-  const int threads = static_cast<int>(state.range(0));
-  const Memory memory = state.range(1) ? Memory::fresh : Memory::reused;
-  if (!warm_up(state, tasks, memory)) return;
-  Usage usage;
-  for (auto _ : state) state.SetIterationTime(bake_seconds(tasks, threads, usage));
-  set_usage_counters(state, usage, "");
-  state.counters["frames_per_s"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * clip_count * (4 * bake_fps + 1),
-                         benchmark::Counter::kIsRate);
-}
-// One thread and two, alternating within each iteration so that the machine's load falls on both
-// alike; the time is the two-thread bake's, and `speedup` is the one-thread time over it.
-void BM_BakeClipsSpeedup(benchmark::State& state) {
-  const auto tasks = library_tasks(library());
-  const Memory memory = state.range(0) ? Memory::fresh : Memory::reused;
-  if (!warm_up(state, tasks, memory)) return;
-  double one = 0.0, two = 0.0;
-  Usage u1, u2;
+  std::vector<double> seconds(counts.size(), 0.0);
+  std::vector<Usage> usage(counts.size());
+  // One untimed bake per count: every arena the timed bakes use then exists and, for reused
+  // memory, holds their pages.
+  for (int threads : counts) bake_seconds(tasks, threads, usage.front());
+  usage.front() = Usage{};
   for (auto _ : state) {
-    one += bake_seconds(tasks, 1, u1);
-    const double t = bake_seconds(tasks, 2, u2);
-    two += t;
-    state.SetIterationTime(t);
+    double last = 0.0;
+    for (std::size_t k = 0; k < counts.size(); ++k) {
+      last = bake_seconds(tasks, counts.begin()[k], usage[k]);
+      seconds[k] += last;
+    }
+    state.SetIterationTime(last);
   }
-  state.counters["speedup"] = two > 0.0 ? one / two : 0.0;
-  set_usage_counters(state, u1, "_1");
-  set_usage_counters(state, u2, "_2");
+  for (std::size_t k = 0; k < counts.size(); ++k) {
+    const std::string suffix = counts.size() > 1 ? "_" + std::to_string(counts.begin()[k]) : "";
+    state.counters["cpu_ms" + suffix] =
+        benchmark::Counter(1e3 * usage[k].cpu_seconds, benchmark::Counter::kAvgIterations);
+    state.counters["faults" + suffix] =
+        benchmark::Counter(usage[k].faults, benchmark::Counter::kAvgIterations);
+  }
+  if (counts.size() > 1)
+    state.counters["speedup"] = seconds.front() / seconds.back();
+  else
+    state.counters["frames_per_s"] = benchmark::Counter(
+        static_cast<double>(state.iterations()) * clip_count * (4 * bake_fps + 1),
+        benchmark::Counter::kIsRate);
 }
+
+Memory memory_arg(std::int64_t fresh) {
+  return fresh ? Memory::fresh : Memory::reused;
+}
+
+// The bake on state.range(0) threads, memory fresh when range(1) is 1.
+void BM_BakeClips(benchmark::State& state) {
+  bake_library(state, {static_cast<int>(state.range(0))}, memory_arg(state.range(1)));
+}
+// One thread and two, alternating; the time is the two-thread bake's; fresh when range(0) is 1.
+void BM_BakeClipsSpeedup(benchmark::State& state) {
+  bake_library(state, {1, 2}, memory_arg(state.range(0)));
+}
+
 // Fresh memory first (fix_allocator()).
 BENCHMARK(BM_BakeClips)
     ->Args({1, 1})

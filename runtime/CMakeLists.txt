@@ -7,6 +7,7 @@ add_library(ikg_runtime STATIC
   src/ground.cpp
   src/gltf.cpp
   src/key_reduction.cpp
+  src/large_buffer.cpp
   src/motion_metrics.cpp
   src/sampling.cpp
   src/skeleton.cpp

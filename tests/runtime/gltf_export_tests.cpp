@@ -66,11 +66,11 @@ std::vector<ikg::Transform> sample_frames(const ikg::Clip& clip, const ikg::Skel
 }
 
 std::vector<ikg::Mat4> world_frames(const ikg::Skeleton& skeleton,
-                                    const std::vector<ikg::Transform>& frames) {
+                                    std::span<const ikg::Transform> frames) {
   const std::size_t n = skeleton.rest.size();
   std::vector<ikg::Mat4> world(frames.size());
   for (std::size_t f = 0; f * n < frames.size(); ++f) {
-    ikg::local_to_model(skeleton, std::span(frames).subspan(f * n, n),
+    ikg::local_to_model(skeleton, frames.subspan(f * n, n),
                         std::span(world).subspan(f * n, n));
   }
   return world;
@@ -91,7 +91,8 @@ ikg::BakedClip resample(const ikg::GltfDocument& doc, int clip, int skeleton, in
   baked.skeleton = skeleton;
   const ikg::Clip& source = doc.clips[clip];
   baked.times = ikg::frame_times(source, ikg::key_rate(source));
-  baked.frames = sample_frames(source, doc.skeletons[skeleton], baked.times);
+  const auto frames = sample_frames(source, doc.skeletons[skeleton], baked.times);
+  baked.frames.assign(frames.begin(), frames.end());
   baked.source_clip = &source;
   return baked;
 }

@@ -28,12 +28,12 @@ std::vector<ikg::Transform> sample_frames(const ikg::Clip& clip, const ikg::Skel
 }
 
 std::vector<ikg::Vec3> joint_positions(const ikg::Skeleton& skeleton,
-                                       const std::vector<ikg::Transform>& frames) {
+                                       std::span<const ikg::Transform> frames) {
   const std::size_t n = skeleton.rest.size();
   std::vector<ikg::Mat4> model(n);
   std::vector<ikg::Vec3> positions;
   for (std::size_t f = 0; f * n < frames.size(); ++f) {
-    ikg::local_to_model(skeleton, std::span(frames).subspan(f * n, n), model);
+    ikg::local_to_model(skeleton, frames.subspan(f * n, n), model);
     for (const auto& m : model) positions.push_back(m.block<3, 1>(0, 3));
   }
   return positions;
@@ -80,12 +80,12 @@ std::vector<ikg::Transform> perturbed(const Walker& w, unsigned seed, bool jitte
   return frames;
 }
 
-ikg::BakedClip baked_clip(const Walker& w, std::vector<ikg::Transform> frames,
+ikg::BakedClip baked_clip(const Walker& w, const std::vector<ikg::Transform>& frames,
                           const ikg::KeyReduction* reduction) {
   ikg::BakedClip baked;
   baked.name = "reduced";
   baked.times = w.times;
-  baked.frames = std::move(frames);
+  baked.frames.assign(frames.begin(), frames.end());
   baked.source_clip = &w.doc.clips[0];
   if (reduction) baked.kept_keys = reduction->kept;
   return baked;
@@ -342,7 +342,8 @@ TEST_CASE("key reduction: reduced files pass the Khronos glTF-Validator",
       ikg::BakedClip b;
       b.name = doc->clips[c].name + "_reduced";
       b.times = ikg::frame_times(doc->clips[c], ikg::key_rate(doc->clips[c]));
-      b.frames = sample_frames(doc->clips[c], doc->skeletons[0], b.times);
+      const auto frames = sample_frames(doc->clips[c], doc->skeletons[0], b.times);
+      b.frames.assign(frames.begin(), frames.end());
       b.source_clip = &doc->clips[c];
       ikg::KeyReductionInput r;
       r.skeleton = &doc->skeletons[0];

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "ikg/runtime/clip.h"
+#include "ikg/runtime/large_buffer.h"
 #include "ikg/runtime/result.h"
 #include "ikg/runtime/skeleton.h"
 
@@ -42,7 +43,9 @@ struct BakedClip {
   int replaces = -1;  // glTF animation index this clip replaces; -1 appends a new animation
   int skeleton = 0;   // index into GltfDocument::skeletons
   std::vector<float> times;    // frame times, strictly increasing (frame_times())
-  std::vector<Transform> frames;  // times.size() × joint_count, frame-major
+  // times.size() × joint_count, frame-major. Huge pages when large: these are most of a bake's
+  // output, and faulting them in 4 KiB at a time cost more than baking them.
+  LargeVector<Transform> frames;
   // glTF channels written per joint and path: those the source clip animated (when given), plus
   // any whose baked value differs from the rest pose. Keys are LINEAR.
   const Clip* source_clip = nullptr;

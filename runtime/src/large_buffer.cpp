@@ -1,0 +1,84 @@
+#include "ikg/runtime/large_buffer.h"
+
+#include <cstdint>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
+namespace ikg {
+namespace {
+
+constexpr std::size_t huge_page = std::size_t{2} << 20;
+
+// The mapping's length for `bytes`: whole huge pages, since the kernel backs only huge pages that
+// lie entirely inside the mapping.
+std::size_t mapped_length(std::size_t bytes) {
+  return (bytes + huge_page - 1) / huge_page * huge_page;
+}
+
+void* allocate_plain(std::size_t bytes, std::size_t alignment) {
+  if (alignment > __STDCPP_DEFAULT_NEW_ALIGNMENT__)
+    return ::operator new (bytes, std::align_val_t{alignment});
+  return ::operator new(bytes);
+}
+
+void deallocate_plain(void* p, std::size_t bytes, std::size_t alignment) noexcept {
+  if (alignment > __STDCPP_DEFAULT_NEW_ALIGNMENT__)
+    ::operator delete (p, bytes, std::align_val_t{alignment});
+  else
+    ::operator delete(p, bytes);
+}
+
+}  // namespace
+
+bool large_buffer_mapped(std::size_t bytes) {
+#if defined(__linux__)
+  // The top of the range is left to operator new, so that rounding up cannot overflow.
+  return bytes >= large_buffer_threshold && bytes <= std::size_t(-1) / 2;
+#else
+  (void)bytes;
+  return false;
+#endif
+}
+
+void* allocate_large_buffer(std::size_t bytes, std::size_t alignment) {
+#if defined(__linux__)
+  if (large_buffer_mapped(bytes) && alignment <= huge_page) {
+    const std::size_t length = mapped_length(bytes);
+    constexpr int prot = PROT_READ | PROT_WRITE;
+    constexpr int flags = MAP_PRIVATE | MAP_ANONYMOUS;
+    // One huge page more than needed, then the unaligned ends given back: mmap itself only
+    // promises 4 KiB alignment.
+    void* raw = mmap(nullptr, length + huge_page, prot, flags, -1, 0);
+    if (raw != MAP_FAILED) {
+      const auto base = reinterpret_cast<std::uintptr_t>(raw);
+      const std::uintptr_t aligned = (base + huge_page - 1) / huge_page * huge_page;
+      if (aligned > base) munmap(raw, aligned - base);
+      if (const std::uintptr_t tail = base + huge_page - aligned; tail > 0)
+        munmap(reinterpret_cast<void*>(aligned + length), tail);
+      void* p = reinterpret_cast<void*>(aligned);
+      madvise(p, length, MADV_HUGEPAGE);  // a hint: where THP is off, ordinary pages
+      return p;
+    }
+    // No room for the extra huge page: the exact length, unaligned (ordinary pages mostly).
+    void* p = mmap(nullptr, length, prot, flags, -1, 0);
+    if (p == MAP_FAILED) throw std::bad_alloc();
+    return p;
+  }
+#endif
+  return allocate_plain(bytes, alignment);
+}
+
+void deallocate_large_buffer(void* p, std::size_t bytes, std::size_t alignment) noexcept {
+  if (!p) return;
+#if defined(__linux__)
+  if (large_buffer_mapped(bytes) && alignment <= huge_page) {
+    munmap(p, mapped_length(bytes));
+    return;
+  }
+#endif
+  deallocate_plain(p, bytes, alignment);
+}
+
+}  // namespace ikg

@@ -1,0 +1,88 @@
+#include <catch2/catch.hpp>
+#include <cstdint>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+
+#include "ikg/runtime/large_buffer.h"
+#include "ikg/runtime/transform.h"
+
+namespace {
+
+using namespace ikg;
+
+constexpr std::uintptr_t huge_page = std::uintptr_t{2} << 20;
+
+struct alignas(64) Wide {
+  float v[16];
+};
+
+// The VmFlags of the mapping holding `p` (/proc/self/smaps), or "" when it cannot be read.
+std::string vm_flags(const void* p) {
+  std::ifstream smaps("/proc/self/smaps");
+  const auto at = reinterpret_cast<std::uintptr_t>(p);
+  std::string line;
+  bool inside = false;
+  while (std::getline(smaps, line)) {
+    std::uintptr_t lo = 0, hi = 0;
+    char dash = 0;
+    std::istringstream range(line);
+    if (range >> std::hex >> lo >> dash >> hi && dash == '-') {
+      inside = lo <= at && at < hi;
+      continue;
+    }
+    if (inside && line.rfind("VmFlags:", 0) == 0) return line;
+  }
+  return "";
+}
+
+bool thp_supported() {
+  return std::ifstream("/sys/kernel/mm/transparent_hugepage/enabled").good();
+}
+
+}  // namespace
+
+TEST_CASE("large buffers: big ones are mapped 2 MiB-aligned, small ones are not", "[runtime]") {
+  CHECK_FALSE(large_buffer_mapped(large_buffer_threshold - 1));
+  CHECK_FALSE(large_buffer_mapped(0));
+#if defined(__linux__)
+  CHECK(large_buffer_mapped(large_buffer_threshold));
+  LargeVector<Transform> frames(481 * 65);  // one baked clip of the benchmark humanoid
+  CHECK(reinterpret_cast<std::uintptr_t>(frames.data()) % huge_page == 0);
+  if (!thp_supported())
+    WARN("no transparent huge pages in this kernel: MADV_HUGEPAGE not checked");
+  else
+    CHECK(vm_flags(frames.data()).find(" hg") != std::string::npos);
+#endif
+}
+
+TEST_CASE("large buffers: contents survive growth, copies and moves at every size", "[runtime]") {
+  std::mt19937 rng(20261215);
+  std::uniform_int_distribution<std::size_t> size(0, 3 * large_buffer_threshold / sizeof(float));
+  for (int round = 0; round < 40; ++round) {
+    const std::size_t n = round < 4 ? std::size_t(round) : size(rng);
+    LargeVector<float> v;
+    for (std::size_t i = 0; i < n; ++i) v.push_back(static_cast<float>(i % 1000003));
+    REQUIRE(v.size() == n);
+    const LargeVector<float> copy = v;
+    LargeVector<float> moved = std::move(v);
+    bool same = copy.size() == n && moved.size() == n;
+    for (std::size_t i = 0; same && i < n; ++i)
+      same = copy[i] == static_cast<float>(i % 1000003) && moved[i] == copy[i];
+    CHECK(same);
+    moved.resize(n / 2);
+    moved.shrink_to_fit();
+    for (std::size_t i = 0; same && i < n / 2; ++i) same = moved[i] == copy[i];
+    CHECK(same);
+  }
+}
+
+TEST_CASE("large buffers: over-aligned elements keep their alignment", "[runtime]") {
+  for (const std::size_t n : {std::size_t{1}, std::size_t{3}, large_buffer_threshold / sizeof(Wide),
+                              3 * large_buffer_threshold / sizeof(Wide) + 1}) {
+    LargeVector<Wide> v(n, Wide{{1.0f}});
+    CHECK(reinterpret_cast<std::uintptr_t>(v.data()) % alignof(Wide) == 0);
+    CHECK(v.back().v[0] == 1.0f);
+  }
+}
