@@ -207,8 +207,10 @@ int write_input(const InputBake& in, std::span<BakedTask> baked_tasks,
                                {"baked", result.clip.name},
                                {"frames", result.clip.times.size()},
                                {"duration", clip.duration()},
-                               {"seconds", result.seconds},
-                               {"nodes", node_report(*graph, result)}});
+                               {"seconds", result.seconds}});
+    // Every node's outputs at every frame: most of the report, and without one, most of a bake's
+    // time outside the pool (44% of a 16-input bake's CPU when it was built regardless).
+    if (!o.report.empty()) report["clips"].back()["nodes"] = node_report(*graph, result);
     std::string keys_note;
     if (reduced) {
       report["clips"].back()["keys"] = {{"before", reduced->keys_before},
