@@ -85,6 +85,42 @@ std::vector<FootContact> planted_runs(const BakeResult& r, const CompiledGraphPt
   return out;
 }
 
+// One planted run of a bake on terrain: the ankle's height above the terrain less the source's
+// above flat ground (the contact's rise), lowest and highest over the run, and the least clearance
+// of the ankle and the toe.
+struct PlantedHeight {
+  FootContact contact;
+  float low_rise = 1e9f;
+  float high_rise = -1e9f;
+  float clearance = 1e9f;
+};
+
+std::vector<PlantedHeight> planted_heights(const BakeResult& out, const BakeResult& src,
+                                           const CompiledGraphPtr& g, const Skeleton& s,
+                                           const Ground& ground) {
+  const std::size_t joints = static_cast<std::size_t>(s.joint_count());
+  std::vector<Mat4> a(joints), b(joints);
+  std::vector<PlantedHeight> out_heights;
+  for (const FootContact& c : planted_runs(out, g)) {
+    const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
+    const int toe = s.find(c.foot == 0 ? "toe_l" : "toe_r");
+    PlantedHeight h{c};
+    for (std::size_t f = static_cast<std::size_t>(c.first); f <= static_cast<std::size_t>(c.last);
+         ++f) {
+      local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints), a);
+      local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints), b);
+      const float ankle_above = ground.height_above(test::position(a[ankle]));
+      const float rise = ankle_above - test::position(b[ankle]).y();
+      h.low_rise = std::min(h.low_rise, rise);
+      h.high_rise = std::max(h.high_rise, rise);
+      h.clearance =
+          std::min({h.clearance, ankle_above, ground.height_above(test::position(a[toe]))});
+    }
+    out_heights.push_back(h);
+  }
+  return out_heights;
+}
+
 MotionMetrics metrics(const Skeleton& s, const BakedClip& clip, const BakedClip* source,
                       const std::vector<FootContact>& contacts, Vec3 velocity) {
   MotionMetricsInput in;
@@ -615,6 +651,58 @@ TEST_CASE(
     CHECK(after.peak_angular_acceleration <= 1.1f * flat_peak);
   }
   CHECK(raised_contacts > 0);  // the draw does put toes over higher treads
+}
+
+}  // namespace ikg
+
+namespace ikg {
+
+// align_weight linked to another node may change per frame, so the plan tries both no turn and the
+// full turn. On the slope a foot left flat (align_weight 0) digs its toe into the ground uphill and
+// must stand higher; linked, even to a constant 1, a contact stands at least that high.
+TEST_CASE("FootPlant: with align_weight linked, planted feet stand clear at any turn",
+          "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  const std::filesystem::path terrain = std::filesystem::path(IKG_SAMPLE_DIR) / "terrain.exr";
+  auto field = read_heightfield(terrain);
+  REQUIRE(field);
+  Heightfield placed = *field;
+  placed.origin.y() = -1.0f;
+  auto ground = Ground::heightfield(placed);
+  REQUIRE(ground);
+  const BakeResult src =
+      bake_graph(test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry()));
+  const std::string on_slope =
+      R"("ground": "heightfield", "ground_heightfield": ")" + terrain.string() + "\"";
+  const auto heights = [&](const std::string& before, const std::string& align) {
+    const CompiledGraphPtr g = test::compile_ok(
+        graph_text(before, on_slope + R"(, "align_weight": )" + align), s, w.clips, ik_registry());
+    return planted_heights(bake_graph(g), src, g, s, *ground);
+  };
+  const std::vector<PlantedHeight> turned = heights("", "1");
+  const std::vector<PlantedHeight> flat = heights("", "0");
+  const std::vector<PlantedHeight> linked =
+      heights(R"("align": {"type": "ConstFloat", "value": 1},)", R"("@align.value")");
+  REQUIRE(turned.size() >= 2);
+  REQUIRE(flat.size() == turned.size());
+  REQUIRE(linked.size() == turned.size());
+  float flat_rise = 0.0f;
+  for (std::size_t i = 0; i < turned.size(); ++i) {
+    INFO("contact " << i << ": rise turned " << turned[i].high_rise << ", flat "
+                    << flat[i].high_rise << ", linked " << linked[i].high_rise
+                    << " m; clearance turned " << turned[i].clearance << ", flat "
+                    << flat[i].clearance << ", linked " << linked[i].clearance << " m");
+    for (const std::vector<PlantedHeight>* run : {&turned, &flat, &linked}) {
+      CHECK((*run)[i].clearance >= -1e-3f);
+      CHECK((*run)[i].high_rise - (*run)[i].low_rise <= 1e-3f);
+    }
+    CHECK(turned[i].high_rise <= 1e-3f);  // turned to the slope, the walker's feet fit it
+    if (flat[i].high_rise > 1e-3f) CHECK(flat[i].clearance <= 1e-3f);  // the least height
+    CHECK(linked[i].low_rise >= flat[i].low_rise - 1e-4f);
+    flat_rise = std::max(flat_rise, flat[i].high_rise);
+  }
+  CHECK(flat_rise > 0.002f);  // 3 mm: the toe of a flat foot over the rising slope
 }
 
 }  // namespace ikg
