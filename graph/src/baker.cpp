@@ -33,7 +33,9 @@ BakeResult bake(const CompiledGraphPtr& graph, const Clip& clip, const BakeOptio
   BakeResult result;
   result.clip.times = frame_times(clip, options.fps > 0.0f ? options.fps : key_rate(clip));
   const std::size_t frame_count = result.clip.times.size();
-  result.clip.frames.resize(frame_count * joints);
+  // Appended to, not resized: value-initialising every frame only to overwrite it is one more
+  // pass over the clip's largest buffer. Appending within the reserve allocates nothing.
+  result.clip.frames.reserve(frame_count * joints);
 
   GraphInstance instance(graph);
   instance.set_timing(options.timing);
@@ -60,7 +62,7 @@ BakeResult bake(const CompiledGraphPtr& graph, const Clip& clip, const BakeOptio
     frame.frame = static_cast<std::int64_t>(f);
     frame.previous = f == 0 ? nullptr : &previous;
     instance.evaluate(frame, output);
-    std::copy(output.local.begin(), output.local.end(), result.clip.frames.begin() + f * joints);
+    result.clip.frames.insert(result.clip.frames.end(), output.local.begin(), output.local.end());
     for (OutputTrace& trace : result.traces) {
       const PinValue v = instance.output_value(trace.node, trace.output);
       if (const float* x = std::get_if<float>(&v)) trace.values[f] = *x;
