@@ -60,6 +60,10 @@ std::vector<TwoBoneIK> two_bone_jobs(int count) {
   return jobs;
 }
 
+// One solve per job, cycling through 1024 jobs. On the shared test machine the same binary has
+// two speeds, about 1.3x apart, that follow the virtual CPU it runs on at the time, not the stack
+// or the data: while one is slow, a loop of stores on it runs ~1.5x slower and loops of loads or
+// arithmetic do not (a host effect). Pin runs with `taskset -c 0` / `-c 1` to see both.
 void BM_IK_TwoBone(benchmark::State& state) {
   const std::vector<TwoBoneIK> jobs = two_bone_jobs(1024);
   TwoBoneIKOutput out;

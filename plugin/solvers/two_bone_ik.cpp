@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "solver_math.h"
@@ -21,6 +23,7 @@ namespace {
 using V4 = Eigen::Vector4f;
 
 #if defined(__SSE__) || defined(_M_X64)
+using Lanes = __m128;  // a V4 as a register value
 __m128 sse(const V4& v) {
   return _mm_load_ps(v.data());
 }
@@ -73,6 +76,13 @@ V4 sqrt4(const V4& v) {
   return eigen(_mm_sqrt_ps(sse(v)));
 }
 #else
+using Lanes = V4;
+const V4& sse(const V4& v) {
+  return v;
+}
+const V4& eigen(const V4& v) {
+  return v;
+}
 V4 sqrt4(const V4& v) {
   return v.cwiseSqrt();
 }
@@ -192,31 +202,47 @@ V4 cross_sum(const V4& a0, const V4& b0, const V4& a1, const V4& b1, const V4& a
 // turn nears half a turn (1 + trace -> 0; 7% of random turns are past 174 degrees, where the
 // error would grow past ~5 ulps): there the largest of the other three proportional forms is taken
 // (Shepperd's method).
-Quat frame_to_frame(const V4& x0, const V4& y0, const V4& z0, const V4& x1, const V4& y1,
-                    const V4& z1) {
+// Shepperd's fallback of frame_to_frame() below, for turns near half a turn. Out of line, so that
+// the common turn's caller keeps its registers; the frames come as register arguments (an Eigen
+// vector would be passed in memory, and the caller would store all seven on every turn).
+[[gnu::noinline, gnu::cold]] V4 near_half_turn(Lanes x0_, Lanes y0_, Lanes z0_, Lanes x1_,
+                                               Lanes y1_, Lanes z1_, Lanes vee_) {
+  const V4 x0 = eigen(x0_), y0 = eigen(y0_), z0 = eigen(z0_), x1 = eigen(x1_), y1 = eigen(y1_),
+           z1 = eigen(z1_), vee = eigen(vee_);
+  // Columns of R: R e_j = x1 x0_j + y1 y0_j + z1 z0_j.
+  const V4 m0 = x1 * x0.x() + y1 * y0.x() + z1 * z0.x();
+  const V4 m1 = x1 * x0.y() + y1 * y0.y() + z1 * z0.y();
+  const V4 m2 = x1 * x0.z() + y1 * y0.z() + z1 * z0.z();
+  // 4 q_i q for the largest of x, y, z (diagonal terms 1 + 2 R_ii - trace R).
+  const float dx = m0.x() - m1.y() - m2.z(), dy = m1.y() - m0.x() - m2.z(),
+              dz = m2.z() - m0.x() - m1.y();
+  V4 q;
+  if (dx >= dy && dx >= dz) {
+    q = V4(1.0f + dx, m0.y() + m1.x(), m2.x() + m0.z(), vee.x());
+  } else if (dy >= dz) {
+    q = V4(m0.y() + m1.x(), 1.0f + dy, m1.z() + m2.y(), vee.y());
+  } else {
+    q = V4(m2.x() + m0.z(), m1.z() + m2.y(), 1.0f + dz, vee.z());
+  }
+  if (q.w() < 0.0f) q = -q;
+  return q;
+}
+
+// The rotation taking the orthonormal frame (x0, y0, z0) onto (x1, y1, z1), w >= 0. For
+// R = x1 x0^T + y1 y0^T + z1 z0^T the quaternion is proportional to (1 + trace R, vee(R - R^T)),
+// and both need only the frames' dots and crosses, no matrix. That form loses precision as the
+// turn nears half a turn (1 + trace -> 0; 7% of random turns are past 174 degrees, where the
+// error would grow past ~5 ulps): there the largest of the other three proportional forms is taken
+// (Shepperd's method).
+inline Quat frame_to_frame(const V4& x0, const V4& y0, const V4& z0, const V4& x1, const V4& y1,
+                           const V4& z1) {
   const float w = 1.0f + (x0.cwiseProduct(x1) + y0.cwiseProduct(y1) + z0.cwiseProduct(z1))
                              .sum();  // 4 cos^2(angle / 2)
   const V4 vee = cross_sum(x0, x1, y0, y1, z0, z1);
-  V4 q;             // (x, y, z, w), unnormalised
-  if (w > 0.01f) {  // turns up to ~174 degrees: |q| = 2 sqrt(w), rounding amplified at most ~5x
-    q = vee + V4(0.0f, 0.0f, 0.0f, w);
-  } else {
-    // Columns of R: R e_j = x1 x0_j + y1 y0_j + z1 z0_j.
-    const V4 m0 = x1 * x0.x() + y1 * y0.x() + z1 * z0.x();
-    const V4 m1 = x1 * x0.y() + y1 * y0.y() + z1 * z0.y();
-    const V4 m2 = x1 * x0.z() + y1 * y0.z() + z1 * z0.z();
-    // 4 q_i q for the largest of x, y, z (diagonal terms 1 + 2 R_ii - trace R).
-    const float dx = m0.x() - m1.y() - m2.z(), dy = m1.y() - m0.x() - m2.z(),
-                dz = m2.z() - m0.x() - m1.y();
-    if (dx >= dy && dx >= dz) {
-      q = V4(1.0f + dx, m0.y() + m1.x(), m2.x() + m0.z(), vee.x());
-    } else if (dy >= dz) {
-      q = V4(m0.y() + m1.x(), 1.0f + dy, m1.z() + m2.y(), vee.y());
-    } else {
-      q = V4(m2.x() + m0.z(), m1.z() + m2.y(), 1.0f + dz, vee.z());
-    }
-    if (q.w() < 0.0f) q = -q;
-  }
+  // Turns up to ~174 degrees: |q| = 2 sqrt(w), rounding amplified at most ~5x.
+  const V4 q = w > 0.01f
+                   ? make_quat(w, vee).coeffs()  // (x, y, z, w)
+                   : near_half_turn(sse(x0), sse(y0), sse(z0), sse(x1), sse(y1), sse(z1), sse(vee));
   Quat r;
   r.coeffs() = q * detail::inv_sqrt(q.squaredNorm());
   return r;
@@ -230,7 +256,7 @@ struct Triangle {
   float cos_root, sin_root;  // angle at the root between root -> target and the upper bone
 };
 
-Triangle solve_triangle(float l1, float l2, float d) {
+[[gnu::always_inline]] inline Triangle solve_triangle(float l1, float l2, float d) {
   const float s1 = d + l1 + l2;
   const float s2 = std::max(0.0f, l1 + l2 - d);
   const float s3 = std::max(0.0f, d - l1 + l2);
@@ -256,7 +282,8 @@ Triangle solve_triangle(float l1, float l2, float d) {
 // triangle does not wait for a square root of the distance). Heron's product in squares,
 // ((a + b)^2 - c^2) (c^2 - (a - b)^2), keeps the sines accurate near either limit: each factor is
 // a difference of nearby squares, as accurate as the differences of the sides.
-Triangle solve_triangle_squared(float a, float b, float c2, float inv_c) {
+[[gnu::always_inline]] inline Triangle solve_triangle_squared(float a, float b, float c2,
+                                                              float inv_c) {
   const float sum = a + b, diff = a - b;
   c2 = std::max(c2, std::max(diff * diff, 1e-12f));
   const float area4 = std::sqrt(std::max(0.0f, sum * sum - c2) * (c2 - diff * diff));  // 4 x area
@@ -309,7 +336,7 @@ constexpr bool packed_settings =
     offsetof(TwoBoneIK, stretch_max_scale) == 304 && offsetof(TwoBoneIK, reach_tolerance) == 312 &&
     sizeof(TwoBoneIK) >= 320;
 
-bool passes_screen(const TwoBoneIK& j, float det) {
+[[gnu::always_inline]] inline bool passes_screen(const TwoBoneIK& j, float det) {
   const Mat4& p = j.root_parent_ms;
 #if defined(__SSE__) || defined(_M_X64)
   // x * 0 is 0 for finite x and NaN for infinities and NaN: a NaN or infinity anywhere makes its
@@ -410,8 +437,8 @@ bool passes_screen(const TwoBoneIK& j, float det) {
          finite(j.tip_in_mid.rotation.coeffs()) && finite(j.tip_in_mid.scale) &&
          finite(j.target_ms) && finite(j.target_rotation_ms.coeffs()) && finite(j.pole_ms) &&
          (j.previous_bend_ms == nullptr || finite(*j.previous_bend_ms)) &&
-         (j.mid_hinge == nullptr || finite(*j.mid_hinge)) && finite(s1) &&
-         finite(s2) && std::isfinite(j.twist_angle) && detail::unit(j.root_local.rotation) &&
+         (j.mid_hinge == nullptr || finite(*j.mid_hinge)) && finite(s1) && finite(s2) &&
+         std::isfinite(j.twist_angle) && detail::unit(j.root_local.rotation) &&
          detail::unit(j.mid_in_root.rotation) && detail::unit(j.tip_in_mid.rotation) &&
          detail::unit(j.target_rotation_ms) && in01(j.position_weight) && in01(j.rotation_weight) &&
          in01(j.pole_weight) && j.pole_fade_angle >= 0.0f &&
@@ -457,18 +484,30 @@ IkStatus check_rules(const TwoBoneIK& j) {
   return {};
 }
 
-}  // namespace
-
-IkStatus TwoBoneIK::validate() const {
-  // The screen first: a valid job (every frame, in practice) costs a few vector compares.
-  if (passes_screen(*this, root_parent_ms.topLeftCorner<3, 3>().determinant())) return {};
-  return check_rules(*this);
+// The tip's correction for tip_rotation keep_model or match_target: the corrected limb carries
+// the tip's frame along by d_root * d_mid (turns in the root joint's frame), and this undoes the
+// part tip_rotation does not want. Out of line: run()'s common path does not need its registers.
+[[gnu::noinline]] Quat tip_correction(const TwoBoneIK& j, const Quat& d_root, const Quat& d_mid) {
+  const Quat& q_root = j.root_local.rotation;
+  const Quat q_tip = j.mid_in_root.rotation * j.tip_in_mid.rotation;
+  const Quat carried = d_root * d_mid;
+  Quat tip_corr;
+  if (j.tip_rotation == TipRotation::keep_model) {
+    tip_corr = q_tip.conjugate() * carried.conjugate() * q_tip;
+  } else {
+    detail::RootSpace rs;  // the parent's rotation, only for match_target
+    detail::make_root_space(j.root_parent_ms, rs, true);
+    tip_corr = (q_root * carried * q_tip).conjugate() * rs.rotation_to_root(j.target_rotation_ms);
+  }
+  return detail::scale_rotation(detail::positive_w(tip_corr.normalized()), j.rotation_weight);
 }
 
-IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
-  const ParentSpace ps(root_parent_ms);
-  if (!passes_screen(*this, ps.det)) {
-    const IkStatus status = check_rules(*this);
+// Every case run() solves, in full: the reference for run()'s common path, which gives the same
+// bits where it applies and hands every other job here.
+[[gnu::noinline]] IkStatus run_general(const TwoBoneIK& j, TwoBoneIKOutput& result) {
+  const ParentSpace ps(j.root_parent_ms);
+  if (!passes_screen(j, ps.det)) {
+    const IkStatus status = check_rules(j);
     if (!status) {
       result = TwoBoneIKOutput{};
       return status;
@@ -484,18 +523,18 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
   // are turned in, two rotations where the limb and the corrections would take four and a
   // quaternion product. Rotations compose as quaternions because scales inside the limb are
   // uniform; positions use the full scale vectors, so the incoming pose is reproduced exactly.
-  const Quat& q_root = root_local.rotation;
-  const Quat& q_mid = mid_in_root.rotation;
-  const V4 a = v4(root_local.translation);
-  const V4 s_root = v4(root_local.scale);
-  const V4 u = s_root.cwiseProduct(v4(mid_in_root.translation));
+  const Quat& q_root = j.root_local.rotation;
+  const Quat& q_mid = j.mid_in_root.rotation;
+  const V4 a = v4(j.root_local.translation);
+  const V4 s_root = v4(j.root_local.scale);
+  const V4 u = s_root.cwiseProduct(v4(j.mid_in_root.translation));
   const V4 v = s_root.cwiseProduct(
-      rotate(q_mid, v4(mid_in_root.scale).cwiseProduct(v4(tip_in_mid.translation))));
+      rotate(q_mid, v4(j.mid_in_root.scale).cwiseProduct(v4(j.tip_in_mid.translation))));
   // A point p of model space in the root joint's frame: R^T (adj(L) (p - o) / det - a).
   auto point_to_joint = [&](const Vec3& p_ms) {
     return rotate_inverse(q_root, ps.adjugate_times(v4(p_ms) - ps.origin) * ps.inv_det - a);
   };
-  const V4 t = point_to_joint(target_ms);  // the root is the origin
+  const V4 t = point_to_joint(j.target_ms);  // the root is the origin
 
   // The bone lengths, the target's distance (correctly rounded, not inv_sqrt's: near full
   // extension the knee angle goes as the square root of reach - distance, so the distance's last
@@ -545,19 +584,19 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
 
     // Reach: cap, stretch, soften, then the triangle's own limits.
     float reach_dist = dist;
-    if (cap_at_input_extension) reach_dist = std::min(reach_dist, c_in.norm());
-    if (stretch && stretch_max_scale > 1.0f) {
-      k = std::clamp(reach_dist / (stretch_start * length), 1.0f, stretch_max_scale);
+    if (j.cap_at_input_extension) reach_dist = std::min(reach_dist, c_in.norm());
+    if (j.stretch && j.stretch_max_scale > 1.0f) {
+      k = std::clamp(reach_dist / (j.stretch_start * length), 1.0f, j.stretch_max_scale);
       out.stretch_acted = k > 1.0f;
     }
     const float l1s = l1 * k;
     const float l2s = l2 * k;
     const float reach = length * k;
     d = reach_dist;
-    if (soften < 1.0f) {
+    if (j.soften < 1.0f) {
       // Past soften * reach the distance follows reach - r * exp(-x / r): slope 1 where it starts
       // (no kink) and full extension only at infinity (no pop).
-      const float start = soften * reach;
+      const float start = j.soften * reach;
       if (d > start) {
         const float r = reach - start;
         d = start + r * (1.0f - std::exp(-(d - start) / r));
@@ -569,11 +608,12 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
     // Bend direction: perpendicular to dir, from the incoming plane, the pole and the guard.
     constexpr float min_sine = 1e-3f;
     // A given hinge, in the root joint's frame and perpendicular to the upper bone, with the lower
-    // bone's part across it (the part that turns); it needs both bones and a lower bone not along it.
+    // bone's part across it (the part that turns); it needs both bones and a lower bone not along
+    // it.
     V4 hinge_given = V4::Zero(), v_across = V4::Zero();
     float m = 0.0f;
-    bool given = mid_hinge != nullptr && l1 > eps && l2 > eps &&
-                 perpendicular_unit(rotate(q_mid, v4(*mid_hinge)), u / l1, min_sine, hinge_given);
+    bool given = j.mid_hinge != nullptr && l1 > eps && l2 > eps &&
+                 perpendicular_unit(rotate(q_mid, v4(*j.mid_hinge)), u / l1, min_sine, hinge_given);
     if (given) {
       v_across = v - hinge_given * v.dot(hinge_given);
       m = v_across.norm();
@@ -600,8 +640,8 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
       }
     }
     const bool n_prev_ok =
-        previous_bend_ms != nullptr &&
-        perpendicular_unit(rotate_inverse(q_root, ps.vector_to_root(v4(*previous_bend_ms))), dir,
+        j.previous_bend_ms != nullptr &&
+        perpendicular_unit(rotate_inverse(q_root, ps.vector_to_root(v4(*j.previous_bend_ms))), dir,
                            min_sine, n_prev);
     if (!n_in_ok && n_prev_ok) {
       n_in = n_prev;
@@ -611,10 +651,10 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
       n_in_ok = perpendicular_unit(u, dir, min_sine, n_in);
 
     float w_pole = 0.0f;
-    if (bend_source != BendSource::incoming && pole_weight > 0.0f) {
-      const V4 p = bend_source == BendSource::pole_vector
-                       ? V4(rotate_inverse(q_root, ps.adjugate_times(v4(pole_ms))) * ps.inv_det)
-                       : point_to_joint(pole_ms);
+    if (j.bend_source != BendSource::incoming && j.pole_weight > 0.0f) {
+      const V4 p = j.bend_source == BendSource::pole_vector
+                       ? V4(rotate_inverse(q_root, ps.adjugate_times(v4(j.pole_ms))) * ps.inv_det)
+                       : point_to_joint(j.pole_ms);
       // The pole's part perpendicular to the aim, times g2: p g2 - g (p.g) (no wait for dir).
       const float pg = p.dot(g);
       const float pn2 = p.squaredNorm();
@@ -630,13 +670,13 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
         // run), squared first: past the fade angle the smoothstep is exactly 1, and neither its
         // division nor the sine's square root is needed.
         float fade = 1.0f;
-        if (ppn2 < pole_fade_angle * pole_fade_angle * scale2) {
+        if (ppn2 < j.pole_fade_angle * j.pole_fade_angle * scale2) {
           const float sine = ppn2 * inv_ppn * detail::inv_sqrt(scale2);
-          fade = smoothstep01(sine / pole_fade_angle);
+          fade = smoothstep01(sine / j.pole_fade_angle);
         }
-        w_pole = pole_weight * fade;
+        w_pole = j.pole_weight * fade;
         n_pole = p_perp * inv_ppn;
-        if (flip_guard && (n_prev_ok || n_in_ok)) {
+        if (j.flip_guard && (n_prev_ok || n_in_ok)) {
           // Which side the pole is on is a coin toss per target: flip by a sign, not a branch.
           const float side_dot = n_prev_ok         ? n_pole.dot(n_prev)
                                  : n_in_from_hinge ? in_side
@@ -660,8 +700,8 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
       const float angle = std::atan2(cross(n_in, n_pole).dot(dir), n_in.dot(n_pole)) * w_pole;
       bend = turn_about(dir, n_in, std::cos(angle), std::sin(angle));
     }
-    if (twist_angle != 0.0f)
-      bend = turn_about(dir, bend, std::cos(twist_angle), std::sin(twist_angle));
+    if (j.twist_angle != 0.0f)
+      bend = turn_about(dir, bend, std::cos(j.twist_angle), std::sin(j.twist_angle));
 
     if (given) {
       // The lower bone's part along the hinge stays and its part across (length m) turns, so
@@ -675,7 +715,8 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
       const float far = std::sqrt(base + across), near = std::sqrt(std::max(0.0f, base - across));
       const float dd = std::clamp(d / k, near, far);
       const float inv = 1.0f / across;
-      const float one_minus = (far - dd) * (far + dd) * inv, one_plus = (dd - near) * (dd + near) * inv;
+      const float one_minus = (far - dd) * (far + dd) * inv,
+                  one_plus = (dd - near) * (dd + near) * inv;
       const float cos_phi = 0.5f * (one_plus - one_minus);
       const float sin_phi = std::sqrt(std::max(0.0f, one_minus * one_plus));
       const V4 to = x0 * cos_phi + cross(h, x0) * sin_phi;
@@ -740,10 +781,10 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
   }
 
   // Position weight: turn part of the way, stretch part of the way.
-  if (position_weight < 1.0f) {
-    d_root = detail::scale_rotation(d_root, position_weight);
-    d_mid = detail::scale_rotation(d_mid, position_weight);
-    k = 1.0f + (k - 1.0f) * position_weight;
+  if (j.position_weight < 1.0f) {
+    d_root = detail::scale_rotation(d_root, j.position_weight);
+    d_mid = detail::scale_rotation(d_mid, j.position_weight);
+    k = 1.0f + (k - 1.0f) * j.position_weight;
     tip_from_triangle = false;
   }
   // The root's turn is its correction as it stands. The mid's, seen from the mid's own frame:
@@ -756,20 +797,8 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
   out.stretch_scale = k;
 
   // Tip: the corrected limb carries the tip's frame along by d_root * d_mid (root joint's frame).
-  if (tip_rotation != TipRotation::keep_local && rotation_weight > 0.0f) {
-    const Quat q_tip = q_mid * tip_in_mid.rotation;
-    const Quat carried = d_root * d_mid;
-    Quat tip_corr;
-    if (tip_rotation == TipRotation::keep_model) {
-      tip_corr = q_tip.conjugate() * carried.conjugate() * q_tip;
-    } else {
-      detail::RootSpace rs;  // the parent's rotation, only for match_target
-      detail::make_root_space(root_parent_ms, rs, true);
-      tip_corr = (q_root * carried * q_tip).conjugate() * rs.rotation_to_root(target_rotation_ms);
-    }
-    out.tip_correction =
-        detail::scale_rotation(detail::positive_w(tip_corr.normalized()), rotation_weight);
-  }
+  if (j.tip_rotation != TipRotation::keep_local && j.rotation_weight > 0.0f)
+    out.tip_correction = tip_correction(j, d_root, d_mid);
 
   // Report in model space: how far the tip landed from the target, and the bend for next frame's
   // guard. A tip placed by the triangle is at dir * d; when that is the target itself (d == dist,
@@ -782,7 +811,7 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
     const float length_ms = (ps.vector_to_model(rotate(q_root, u)).norm() +
                              ps.vector_to_model(rotate(q_root, v)).norm()) *
                             k;
-    out.reached = out.distance_ms <= reach_tolerance * length_ms;
+    out.reached = out.distance_ms <= j.reach_tolerance * length_ms;
   } else {
     out.reached = true;
   }
@@ -792,6 +821,232 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
     if (bn2 > 0.0f) out.bend_direction_ms = v3(b_ms * detail::inv_sqrt(bn2));
   }
   result = out;
+  return {};
+}
+
+// Tells the compiler that memory may have changed, so that values read from the job before it
+// are read again after it instead of being kept in registers (or spilled) in between.
+inline void compiler_barrier() {
+#if defined(__GNUC__)
+  asm volatile("" ::: "memory");
+#endif
+}
+
+// Whether run() may write the report's scalars as two whole stores: (stretch_scale,
+// bend_direction_ms) as one vector and (distance_ms, reached, flip_guard_acted, soften_acted,
+// stretch_acted) as one 8-byte word (x86: little-endian, bools one byte).
+constexpr bool packed_output = offsetof(TwoBoneIKOutput, stretch_scale) == 48 &&
+                               offsetof(TwoBoneIKOutput, bend_direction_ms) == 52 &&
+                               offsetof(TwoBoneIKOutput, distance_ms) == 64 &&
+                               offsetof(TwoBoneIKOutput, reached) == 68 &&
+                               offsetof(TwoBoneIKOutput, flip_guard_acted) == 69 &&
+                               offsetof(TwoBoneIKOutput, soften_acted) == 70 &&
+                               offsetof(TwoBoneIKOutput, stretch_acted) == 71 && sizeof(bool) == 1;
+
+// ParentSpace::vector_to_model() from the matrix itself.
+V4 vector_to_model(const Mat4& m, const V4& v) {
+  return combine(m.col(0), m.col(1), m.col(2), v);
+}
+
+// run()'s report when the tip, at `miss` from the target (root joint's frame), is not on it: the
+// distance and reached as run_general() finds them. Out of line (reachable targets do not need
+// it), and returned by value so that the caller keeps its report in registers.
+struct OffTarget {
+  float distance_ms;
+  bool reached;
+};
+[[gnu::noinline, gnu::cold]] OffTarget report_off_target(const TwoBoneIK& j, V4 miss, V4 u, V4 v,
+                                                         float k) {
+  const Quat& q_root = j.root_local.rotation;
+  const Mat4& m = j.root_parent_ms;
+  const float distance_ms = vector_to_model(m, rotate(q_root, miss)).norm();
+  const float length_ms = (vector_to_model(m, rotate(q_root, u)).norm() +
+                           vector_to_model(m, rotate(q_root, v)).norm()) *
+                          k;
+  return {distance_ms, distance_ms <= j.reach_tolerance * length_ms};
+}
+
+}  // namespace
+
+IkStatus TwoBoneIK::validate() const {
+  // The screen first: a valid job (every frame, in practice) costs a few vector compares.
+  if (passes_screen(*this, root_parent_ms.topLeftCorner<3, 3>().determinant())) return {};
+  return check_rules(*this);
+}
+
+// run() is run_general()'s common case written out on its own: a valid job with a bent limb of two
+// bones aimed at a target off the root, within reach of the soft approach, bending toward a full
+// weight pole or the incoming plane, and none of the settings that need trigonometry, a second
+// solve or the tip's rotation (mid_hinge, cap_at_input_extension, twist, partial position or pole
+// weights, tip_rotation). Every step is run_general()'s on the same values in the same order, so
+// the results are the same bits; anything else goes to run_general() before anything is written.
+// Kept apart, and ordered so that values die soon after they are made, the common solve stores
+// about 38 values a solve (spills, saved registers, the result) where the general one, with every
+// case inlined, stored 88; and none of its vectors is built lane by lane in memory and read back
+// whole, which stalls store forwarding (frame_to_frame's (0, 0, 0, w) did, on every solve).
+IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
+  const bool common_settings =
+      (mid_hinge == nullptr) & !cap_at_input_extension & (position_weight == 1.0f) &
+      (twist_angle == 0.0f) & (tip_rotation == TipRotation::keep_local || rotation_weight == 0.0f) &
+      (bend_source == BendSource::incoming || pole_weight == 0.0f || pole_weight == 1.0f);
+  if (!common_settings) [[unlikely]]
+    return run_general(*this, result);
+  const bool use_pole = bend_source != BendSource::incoming && pole_weight > 0.0f;
+
+  // Target, pole and previous bend into the root joint's frame first, so that the parent's
+  // inverse and the root's rotation are done with before the limb's values are made.
+  V4 t, p = V4::Zero(), prev = V4::Zero();
+  {
+    const ParentSpace ps(root_parent_ms);
+    if (!passes_screen(*this, ps.det)) [[unlikely]]
+      return run_general(*this, result);
+    const Quat& q_root = root_local.rotation;
+    const V4 a = v4(root_local.translation);
+    auto point_to_joint = [&](const Vec3& p_ms) {
+      return rotate_inverse(q_root, ps.adjugate_times(v4(p_ms) - ps.origin) * ps.inv_det - a);
+    };
+    t = point_to_joint(target_ms);
+    if (use_pole) {
+      p = bend_source == BendSource::pole_vector
+              ? V4(rotate_inverse(q_root, ps.adjugate_times(v4(pole_ms))) * ps.inv_det)
+              : point_to_joint(pole_ms);
+      if (flip_guard && previous_bend_ms != nullptr)
+        prev = rotate_inverse(q_root, ps.vector_to_root(v4(*previous_bend_ms)));
+    }
+  }
+
+  // The limb, as in run_general().
+  const Quat& q_mid = mid_in_root.rotation;
+  const V4 s_root = v4(root_local.scale);
+  const V4 u = s_root.cwiseProduct(v4(mid_in_root.translation));
+  const V4 v = s_root.cwiseProduct(
+      rotate(q_mid, v4(mid_in_root.scale).cwiseProduct(v4(tip_in_mid.translation))));
+  const V4 hinge_raw = cross(u, v);
+  const V4 n2 = squared_norms(u, v, t, hinge_raw);
+  const V4 norms = sqrt4(n2);
+  const float l1 = norms.x();
+  const float l2 = norms.y();
+  const float dist = norms.z();
+  const float t2 = n2.z();
+  const float hinge2 = n2.w();
+  const float length = l1 + l2;
+  const float eps = 1e-6f * length;
+  if (!((length > detail::tiny) & (dist > eps) & (l1 > eps) & (l2 > eps) &
+        (hinge2 > 1e-8f * l1 * l1 * l2 * l2))) [[unlikely]]
+    return run_general(*this, result);
+
+  float k = 1.0f;
+  bool stretch_acted = false;
+  if (stretch && stretch_max_scale > 1.0f) {
+    k = std::clamp(dist / (stretch_start * length), 1.0f, stretch_max_scale);
+    stretch_acted = k > 1.0f;
+  }
+  const float l1s = l1 * k;
+  const float l2s = l2 * k;
+  const float reach = length * k;
+  if (soften < 1.0f && dist > soften * reach) [[unlikely]]
+    return run_general(*this, result);
+  const float d = std::clamp(dist, std::max(std::abs(l1s - l2s), 1e-6f * reach), reach);
+
+  // The bend side: the incoming one, t x hinge (unnormalised), or the pole's.
+  constexpr float min_sine = 1e-3f;
+  const float inv_hinge = detail::inv_sqrt(hinge2);
+  const V4 hinge = hinge_raw * inv_hinge;
+  const V4 side = cross(t, hinge);
+  const float side2 = side.squaredNorm();
+  if (!(side2 > min_sine * min_sine * t2)) [[unlikely]]
+    return run_general(*this, result);
+  const V4 dir = t * detail::inv_sqrt(t2);
+  V4 bend;
+  bool flip_guard_acted = false;
+  if (use_pole) {
+    const float pg = p.dot(t);
+    const float pn2 = p.squaredNorm();
+    const V4 p_perp = p * t2 - t * pg;
+    const float ppn2 = p_perp.squaredNorm();
+    const float scale2 = pn2 * t2 * t2;
+    const float in_side = t.dot(cross(hinge, p));
+    // A pole on the aim's line, or within the fade angle of it, takes the general path.
+    if (!((scale2 > 0.0f) & (ppn2 > 1e-12f * scale2) &
+          !(ppn2 < pole_fade_angle * pole_fade_angle * scale2))) [[unlikely]]
+      return run_general(*this, result);
+    bend = p_perp * detail::inv_sqrt(ppn2);
+    if (flip_guard) {
+      V4 n_prev;
+      const float side_dot =
+          previous_bend_ms != nullptr && perpendicular_unit(prev, dir, min_sine, n_prev)
+              ? bend.dot(n_prev)
+              : in_side;
+      flip_guard_acted = side_dot < 0.0f;
+      bend = flip_sign(bend, side_dot);
+    }
+  } else {
+    bend = side * detail::inv_sqrt(side2);
+  }
+
+  // Mid and root from the triangle, as in run_general(); the mid's correction in its own frame
+  // at once, so that q_mid and d_mid die here.
+  const float unit = 1.0f / reach;
+  const Triangle tri =
+      d == dist ? solve_triangle_squared(l1s * unit, l2s * unit, std::min(t2 * (unit * unit), 1.0f),
+                                         detail::inv_sqrt(t2) * reach)
+                : solve_triangle(l1s, l2s, d);
+  const float c0 = u.dot(v), s0 = hinge2 * inv_hinge;
+  const Quat d_mid = turn_about_axis(hinge, l1 * l2, tri.cos_bend * c0 + tri.sin_bend * s0,
+                                     tri.sin_bend * c0 - tri.cos_bend * s0);
+  const Quat mid_correction = d_mid.coeffs() != Quat::Identity().coeffs()
+                                  ? make_quat(d_mid.w(), rotate_inverse(q_mid, vec_of(d_mid)))
+                                  : Quat::Identity();
+  const V4 x0 = u / l1;
+  const V4 y0 = cross(hinge, x0);
+  const V4 x1 = dir * tri.cos_root + bend * tri.sin_root;
+  const V4 z1 = cross(bend, dir);
+  const Quat d_root =
+      frame_to_frame(x0, y0, hinge, x1, dir * tri.sin_root - bend * tri.cos_root, z1);
+
+  // The report in model space. The parent's columns and the root's rotation are read again after
+  // a compiler barrier (memory may have changed, as far as the compiler knows): kept in registers
+  // from the start, they were spilled across the solve.
+  // The parent's columns and the root's rotation are read again after a compiler barrier (memory
+  // may have changed, as far as the compiler knows): kept in registers from the start, they were
+  // spilled across the solve.
+  compiler_barrier();
+  const V4 b_ms = vector_to_model(root_parent_ms, rotate(root_local.rotation, bend));
+  const float bn2 = b_ms.squaredNorm();
+  // The triangle's limits may have moved the tip (at dir * d) off the target.
+  const OffTarget off =
+      d == dist ? OffTarget{0.0f, true} : report_off_target(*this, V4(dir * d) - t, u, v, k);
+
+  result.root_correction = d_root;
+  result.mid_correction = mid_correction;
+  result.tip_correction = Quat::Identity();
+  const V4 bend_ms = bn2 > 0.0f ? V4(b_ms * detail::inv_sqrt(bn2)) : V4::Zero();
+#if defined(__SSE__) || defined(_M_X64)
+  if constexpr (packed_output) {
+    // Two whole stores for the scalars: (stretch_scale, bend_direction_ms) and (distance_ms,
+    // the four flags), where field by field takes seven (stores, not arithmetic, are what this
+    // solve waits on when the machine is busy).
+    const __m128 b = sse(bend_ms);
+    const __m128 b0_k = _mm_shuffle_ps(b, _mm_set_ss(k), _MM_SHUFFLE(0, 0, 0, 0));  // b0 b0 k k
+    _mm_storeu_ps(&result.stretch_scale, _mm_shuffle_ps(b0_k, b, _MM_SHUFFLE(2, 1, 0, 2)));
+    std::uint32_t distance_bits;
+    std::memcpy(&distance_bits, &off.distance_ms, 4);
+    const std::uint64_t tail = distance_bits | std::uint64_t{off.reached} << 32 |
+                               std::uint64_t{flip_guard_acted} << 40 |
+                               std::uint64_t{stretch_acted} << 56;
+    std::memcpy(&result.distance_ms, &tail, 8);
+    return {};
+  }
+#endif
+  {
+    result.stretch_scale = k;
+    result.bend_direction_ms = v3(bend_ms);
+    result.distance_ms = off.distance_ms;
+    result.reached = off.reached;
+    result.flip_guard_acted = flip_guard_acted;
+    result.soften_acted = false;
+    result.stretch_acted = stretch_acted;
+  }
   return {};
 }
 
