@@ -12,6 +12,8 @@
 #include "ikg/graph/skeletal_control.h"
 #include "ikg/ik/nodes.h"
 #include "ikg/ik/two_bone_ik.h"
+#include "ikg/runtime/forward_kinematics.h"
+#include "ikg/runtime/sampling.h"
 #include "node_util.h"
 
 namespace ikg::ik::nodes {
@@ -330,6 +332,13 @@ class FootPlantNode final : public SkeletalControl {
     }
     if (knee_from_clip_axis)
       for (Leg& leg : legs_) leg.hinge = knee_hinge(skeleton, *clip, leg.hip, leg.knee, leg.ankle);
+    if (adjust_pelvis_ && pelvis_ >= 0) {
+      float align = 1.0f;
+      if (const PinValue* value = ctx.constant("align_weight"))
+        if (const float* constant = std::get_if<float>(value))
+          align = std::clamp(*constant, 0.0f, 1.0f);
+      plan_pelvis_drop(skeleton, *clip, settings.blend_time, align);
+    }
   }
 
   // The ground the feet are planted on, for reports that measure heights on it.
@@ -344,140 +353,31 @@ class FootPlantNode final : public SkeletalControl {
 
     // Root motion: the root travels against the ground's motion, so the source's model space
     // becomes the ground frame.
-    Vec3 travel = Vec3::Zero();
     if (output_ == root_motion && v.squaredNorm() > 0.0f) {
-      travel = -v * (t - plan_.start_time);
       const int parent = pose.skeleton().parents[root_];
-      Vec3 local_travel = travel;
-      if (parent >= 0) local_travel = pose.model(parent).topLeftCorner<3, 3>().inverse() * travel;
+      Vec3 local_travel = root_travel(t);
+      if (parent >= 0)
+        local_travel = pose.model(parent).topLeftCorner<3, 3>().inverse() * local_travel;
       edit.set_local_translation(root_, pose.local(root_).translation + local_travel);
     }
 
-    // The world is the ground frame: model space minus `drift`, the ground's travel so far when
-    // the output stays in place (nothing once the root carries it). Terrain is looked up there.
-    const Vec3 drift =
-        output_ == root_motion ? Vec3(Vec3::Zero()) : Vec3(v * (t - plan_.start_time));
-    const auto lift_at = [&](const Vec3& world) {
-      return ground_.height_at(world.x(), world.z()) - source_ground_;
-    };
-
+    const auto position = [&](int joint) { return Vec3(edit.model(joint).col(3).head<3>()); };
     const float align = std::clamp(ctx.in(align_weight_), 0.0f, 1.0f);
-    // Each foot's target: its contact point lifted by the ground under it, blended toward the
-    // planted position by the plant weight; the ankle moves as the contact point does.
     const std::size_t n = legs_.size();
-    float lowest_lift = 0.0f;
-    int planted_count = 0;
-    for (std::size_t k = 0; k < n; ++k) {
-      const Leg& leg = legs_[k];
-      const Vec3 source = edit.model(leg.contact).col(3).head<3>();
-      const FootAtTime at = foot_at(plan_, static_cast<int>(k), t);
-      const auto& contacts = plan_.contacts[k];
-      float lift = lift_at(source - drift);
-      if (!contacts.empty() && ground_.kind() == Ground::Kind::heightfield) {
-        // In the swing, ease from the last plant's ground offset and rise to the next one's (or
-        // to the ground where the foot is at the clip's ends), so that a step edge under the
-        // swinging foot does not make it jump: the same quintic as the plant weight, so the
-        // height's velocity and acceleration stay continuous where the swing meets the plants.
-        const float la = lift_at(swing_from(plan_, static_cast<int>(k), at)) +
-                         rise_from(plan_, static_cast<int>(k), at);
-        const float lb = lift_at(swing_to(plan_, static_cast<int>(k), at)) +
-                         rise_to(plan_, static_cast<int>(k), at);
-        lift = la + (lb - la) * at.swing;
-      }
-      Vec3 target = source + up * lift;
-      Vec3 normal = ground_.normal_at(target.x() - drift.x(), target.z() - drift.z());
-      if (at.contact >= 0) {
-        const PlannedContact& c = contacts[static_cast<std::size_t>(at.contact)];
-        // Ground frame -> model space: the ground's travel up to this moment of the contact
-        // (continuous over the seam of a loop), less the root's travel.
-        Vec3 planted = planted_in_model(plan_, c, at.contact_time) + travel;
-        const float ground_here = ground_.height_at(c.ground_position.x(), c.ground_position.z());
-        const float above = (hold_height_ ? c.ground_position.y() : source.y()) - source_ground_;
-        planted.y() = ground_here + above + c.rise;
-        const float plant_lift = ground_here - source_ground_ + c.rise;
-        lift += (plant_lift - lift) * at.weight;
-        target += (planted - target) * at.weight;
-        normal = ground_.normal_at(c.ground_position.x(), c.ground_position.z());
-      }
-      if (ground_.kind() == Ground::Kind::heightfield) {
-        // The last guard, never into the terrain: where the ankle or the toe (moved with the
-        // contact point, the foot turned to the slope as the legs will turn it) would still end
-        // below it, the foot rises to stand on it. The planned rise keeps planted feet clear, so
-        // this only acts on what the plan did not see (a swing the source carries low over an
-        // edge, a pose that differs from the clip planned from); it rises where the edge is, so
-        // it can pop there.
-        const Vec3 ankle = edit.model(leg.ankle).col(3).head<3>();
-        const Vec3 moved_ankle = ankle + (target - source);
-        const Quat tilt = Quat::Identity().slerp(at.weight * align, arc(up, normal));
-        for (const int point : {leg.ankle, leg.toe}) {
-          if (point < 0) continue;
-          const Vec3 p =
-              moved_ankle + tilt * (Vec3(edit.model(point).col(3).head<3>()) - ankle) - drift;
-          target.y() += std::max(0.0f, ground_.height_at(p.x(), p.z()) - p.y());
-        }
-      }
-      s.target[k] = target + (edit.model(leg.ankle).col(3).head<3>() - source);
-      s.weight[k] = at.weight;
-      s.planted[k] = at.planted ? 1 : 0;
-      s.normal[k] = normal;
-      planted_count += at.planted ? 1 : 0;
-      lowest_lift = k == 0 ? lift : std::min(lowest_lift, lift);
-    }
+    const FeetPlaced placed = place_feet(t, align, position, s);
 
-    // The pelvis: with the ground (the lowest foot's offset), then down until every leg reaches
-    // its target within max_extension of its length (or the source's own extension), by at most
-    // max_pelvis_drop of the leg's length; with shift_pelvis, sideways before that.
+    // The pelvis: with the ground (the lowest foot's offset), sideways with shift_pelvis, then
+    // down by the drop planned over the whole clip, or by more where this frame's legs need it
+    // (the last guard: the plan is made from the clip, and the pose reaching the node may differ).
     float pelvis_offset = 0.0f;
     if (adjust_pelvis_ && pelvis_ >= 0 && n > 0) {
-      pelvis_offset = lowest_lift;
-      // Hip and reach of leg k, before the pelvis moves.
-      const auto hip_of = [&](std::size_t k) {
-        return Vec3(edit.model(legs_[k].hip).col(3).head<3>());
-      };
-      const auto reach_of = [&](std::size_t k) {
-        const Leg& leg = legs_[k];
-        const Vec3 hip = hip_of(k);
-        const Vec3 knee = edit.model(leg.knee).col(3).head<3>();
-        const Vec3 ankle = edit.model(leg.ankle).col(3).head<3>();
-        const float length = (knee - hip).norm() + (ankle - knee).norm();
-        return std::pair{length, std::max(max_extension_ * length, (ankle - hip).norm())};
-      };
-      // Sideways first (shift_pelvis): each planted leg still short of its target with the pelvis
-      // where it is pulls it horizontally by its shortfall, times its plant weight; a few rounds
-      // settle legs that pull apart on a compromise, and the drop below takes what is left.
-      Vec3 delta = up * pelvis_offset;
-      if (shift_pelvis_) {
-        for (int round = 0; round < 4; ++round) {
-          Vec3 pull = Vec3::Zero();
-          float pulling = 0.0f;
-          for (std::size_t k = 0; k < n; ++k) {
-            const float reach = reach_of(k).second;
-            const Vec3 d = s.target[k] - (hip_of(k) + delta);
-            const float vertical = d.dot(up);
-            const Vec3 horizontal = d - up * vertical;
-            const float h = horizontal.norm();
-            const float allowed = std::sqrt(std::max(0.0f, reach * reach - vertical * vertical));
-            if (h > allowed && h > 0.0f && s.weight[k] > 0.0f) {
-              pull += horizontal * ((h - allowed) / h * s.weight[k]);
-              pulling += 1.0f;
-            }
-          }
-          if (pulling == 0.0f) break;
-          delta += pull / pulling;
-        }
-      }
-      float drop = 0.0f;
-      for (std::size_t k = 0; k < n; ++k) {
-        const auto [length, reach] = reach_of(k);
-        const Vec3 d = hip_of(k) + delta - s.target[k];
-        const float vertical = d.dot(up);
-        const float horizontal2 = std::max(0.0f, d.squaredNorm() - vertical * vertical);
-        const float room = reach * reach - horizontal2;
-        const float need = room > 0.0f ? vertical - std::sqrt(room) : vertical;
-        drop = std::max(drop, std::min(need, max_pelvis_drop_ * length));
-      }
-      pelvis_offset -= drop;
+      Vec3 delta = Vec3::Zero();
+      const float need = pelvis_need(position, s, placed.lowest_lift, delta);
+      const float drop = std::max(planned_drop(t), need);
+      pelvis_offset = placed.lowest_lift - drop;
       delta -= up * drop;
+      for (std::size_t k = 0; k < n; ++k)
+        if (easing(s, k)) s.target[k] = within_reach(position, k, delta, s.target[k]);
       if (delta != Vec3::Zero()) {
         const int parent = pose.skeleton().parents[pelvis_];
         if (parent >= 0) delta = edit.model(parent).topLeftCorner<3, 3>().inverse() * delta;
@@ -523,7 +423,7 @@ class FootPlantNode final : public SkeletalControl {
       ctx.set(target_out_[k], have ? s.target[static_cast<std::size_t>(k)] : Vec3(Vec3::Zero()));
       ctx.set(normal_out_[k], have ? s.normal[static_cast<std::size_t>(k)] : Vec3(Vec3::UnitY()));
     }
-    ctx.set(planted_out_, planted_count);
+    ctx.set(planted_out_, placed.planted);
     ctx.set(pelvis_out_, pelvis_offset);
     ctx.set(ground_velocity_out_, v);
     ctx.set(output_velocity_out_, output_ == root_motion ? Vec3(Vec3::Zero()) : v);
@@ -545,6 +445,277 @@ class FootPlantNode final : public SkeletalControl {
   }
 
  private:
+  // The root's travel at time t once converted to root motion, model space (zero in place).
+  Vec3 root_travel(float t) const noexcept {
+    if (output_ != root_motion || plan_.velocity.squaredNorm() <= 0.0f) return Vec3::Zero();
+    return -plan_.velocity * (t - plan_.start_time);
+  }
+
+  struct FeetPlaced {
+    float lowest_lift = 0.0f;  // the lowest foot's ground offset, which the pelvis follows
+    int planted = 0;           // feet planted (weight 1)
+  };
+
+  // Each foot's target, plant weight and ground normal at time t, into s, for a pose whose joint
+  // positions `position` gives (model space, the root's travel included): its contact point
+  // lifted by the ground under it, blended toward the planted position by the plant weight; the
+  // ankle moves as the contact point does. Shared by the frame and the pelvis plan at compile, so
+  // that the plan sees the targets the frame will use.
+  template <class Position>
+  FeetPlaced place_feet(float t, float align, const Position& position,
+                        FootPlantState& s) const noexcept {
+    const Vec3 up = Vec3::UnitY();
+    const Vec3 v = plan_.velocity;
+    const Vec3 travel = root_travel(t);
+    // The world is the ground frame: model space minus `drift`, the ground's travel so far when
+    // the output stays in place (nothing once the root carries it). Terrain is looked up there.
+    const Vec3 drift =
+        output_ == root_motion ? Vec3(Vec3::Zero()) : Vec3(v * (t - plan_.start_time));
+    const auto lift_at = [&](const Vec3& world) {
+      return ground_.height_at(world.x(), world.z()) - source_ground_;
+    };
+    FeetPlaced placed;
+    for (std::size_t k = 0; k < legs_.size(); ++k) {
+      const Leg& leg = legs_[k];
+      const Vec3 source = position(leg.contact);
+      const FootAtTime at = foot_at(plan_, static_cast<int>(k), t);
+      const auto& contacts = plan_.contacts[k];
+      float lift = lift_at(source - drift);
+      if (!contacts.empty() && ground_.kind() == Ground::Kind::heightfield) {
+        // In the swing, ease from the last plant's ground offset and rise to the next one's (or
+        // to the ground where the foot is at the clip's ends), so that a step edge under the
+        // swinging foot does not make it jump: the same quintic as the plant weight, so the
+        // height's velocity and acceleration stay continuous where the swing meets the plants.
+        const float la = lift_at(swing_from(plan_, static_cast<int>(k), at)) +
+                         rise_from(plan_, static_cast<int>(k), at);
+        const float lb = lift_at(swing_to(plan_, static_cast<int>(k), at)) +
+                         rise_to(plan_, static_cast<int>(k), at);
+        lift = la + (lb - la) * at.swing;
+      }
+      Vec3 target = source + up * lift;
+      Vec3 normal = ground_.normal_at(target.x() - drift.x(), target.z() - drift.z());
+      if (at.contact >= 0) {
+        const PlannedContact& c = contacts[static_cast<std::size_t>(at.contact)];
+        // Ground frame -> model space: the ground's travel up to this moment of the contact
+        // (continuous over the seam of a loop), less the root's travel.
+        Vec3 planted = planted_in_model(plan_, c, at.contact_time) + travel;
+        const float ground_here = ground_.height_at(c.ground_position.x(), c.ground_position.z());
+        const float above = (hold_height_ ? c.ground_position.y() : source.y()) - source_ground_;
+        planted.y() = ground_here + above + c.rise;
+        const float plant_lift = ground_here - source_ground_ + c.rise;
+        lift += (plant_lift - lift) * at.weight;
+        target += (planted - target) * at.weight;
+        normal = ground_.normal_at(c.ground_position.x(), c.ground_position.z());
+      }
+      if (ground_.kind() == Ground::Kind::heightfield) {
+        // The last guard, never into the terrain: where the ankle or the toe (moved with the
+        // contact point, the foot turned to the slope as the legs will turn it) would still end
+        // below it, the foot rises to stand on it. The planned rise keeps planted feet clear, so
+        // this only acts on what the plan did not see (a swing the source carries low over an
+        // edge, a pose that differs from the clip planned from); it rises where the edge is, so
+        // it can pop there.
+        const Vec3 ankle = position(leg.ankle);
+        const Vec3 moved_ankle = ankle + (target - source);
+        const Quat tilt = Quat::Identity().slerp(at.weight * align, arc(up, normal));
+        for (const int point : {leg.ankle, leg.toe}) {
+          if (point < 0) continue;
+          const Vec3 p = moved_ankle + tilt * (position(point) - ankle) - drift;
+          target.y() += std::max(0.0f, ground_.height_at(p.x(), p.z()) - p.y());
+        }
+      }
+      s.target[k] = target + (position(leg.ankle) - source);
+      s.weight[k] = at.weight;
+      s.planted[k] = at.planted ? 1 : 0;
+      s.normal[k] = normal;
+      placed.planted += at.planted ? 1 : 0;
+      placed.lowest_lift = k == 0 ? lift : std::min(placed.lowest_lift, lift);
+    }
+    return placed;
+  }
+
+  // A foot easing in or out of a plant does not lower the pelvis. Its target leaves the source for
+  // a planted position the source only reaches at the contact (a sliding source foot arrives
+  // late), so the leg would have to stretch further than the source's for a few frames: a
+  // pelvis drop that comes and goes within them is a pop in the other knees, and a smooth drop
+  // around them bends the stretched knee, nearly straight there, even more sharply. The foot
+  // reaches as far as the leg allows instead; it is not yet planted, so nothing skates.
+  static bool easing(const FootPlantState& s, std::size_t k) {
+    return s.weight[k] > 0.0f && s.weight[k] < 1.0f;
+  }
+
+  // target moved toward leg k's hip (the pelvis moved by delta, model space) until the leg reaches
+  // it within max_extension of its length, or the source's own extension.
+  template <class Position>
+  Vec3 within_reach(const Position& position, std::size_t k, const Vec3& delta,
+                    const Vec3& target) const noexcept {
+    const Leg& leg = legs_[k];
+    const Vec3 hip = position(leg.hip);
+    const Vec3 knee = position(leg.knee);
+    const Vec3 ankle = position(leg.ankle);
+    const float length = (knee - hip).norm() + (ankle - knee).norm();
+    const float reach = std::max(max_extension_ * length, (ankle - hip).norm());
+    const Vec3 moved_hip = hip + delta;
+    const Vec3 d = target - moved_hip;
+    const float distance = d.norm();
+    // Saturated smoothly over a band below the reach, not clipped: a knee that stops dead at the
+    // reach pops.
+    const float band = 0.01f * length;
+    const float over = distance - (reach - band);
+    if (!(over > 0.0f) || !(distance > 0.0f)) return target;
+    const float eased =
+        over >= 2.0f * band ? reach : reach - band + over - over * over / (4.0f * band);
+    return moved_hip + d * (eased / distance);
+  }
+
+  // How far below `lowest_lift` the pelvis must go for every leg to reach its target (s.target)
+  // within max_extension of its length (or the source's own extension), by at most
+  // max_pelvis_drop of the leg's length. delta gets the pelvis's move before the drop: up by
+  // lowest_lift and, with shift_pelvis, sideways toward planted feet their legs cannot reach.
+  template <class Position>
+  float pelvis_need(const Position& position, const FootPlantState& s, float lowest_lift,
+                    Vec3& delta) const noexcept {
+    const Vec3 up = Vec3::UnitY();
+    const std::size_t n = legs_.size();
+    // Hip and reach of leg k, before the pelvis moves.
+    const auto reach_of = [&](std::size_t k) {
+      const Leg& leg = legs_[k];
+      const Vec3 hip = position(leg.hip);
+      const Vec3 knee = position(leg.knee);
+      const Vec3 ankle = position(leg.ankle);
+      const float length = (knee - hip).norm() + (ankle - knee).norm();
+      return std::pair{length, std::max(max_extension_ * length, (ankle - hip).norm())};
+    };
+    delta = up * lowest_lift;
+    // Sideways first (shift_pelvis): each planted leg still short of its target with the pelvis
+    // where it is pulls it horizontally by its shortfall, times its plant weight; a few rounds
+    // settle legs that pull apart on a compromise, and the drop takes what is left.
+    if (shift_pelvis_) {
+      for (int round = 0; round < 4; ++round) {
+        Vec3 pull = Vec3::Zero();
+        float pulling = 0.0f;
+        for (std::size_t k = 0; k < n; ++k) {
+          const float reach = reach_of(k).second;
+          const Vec3 d = s.target[k] - (position(legs_[k].hip) + delta);
+          const float vertical = d.dot(up);
+          const Vec3 horizontal = d - up * vertical;
+          const float h = horizontal.norm();
+          const float allowed = std::sqrt(std::max(0.0f, reach * reach - vertical * vertical));
+          if (h > allowed && h > 0.0f && s.weight[k] > 0.0f) {
+            pull += horizontal * ((h - allowed) / h * s.weight[k]);
+            pulling += 1.0f;
+          }
+        }
+        if (pulling == 0.0f) break;
+        delta += pull / pulling;
+      }
+    }
+    float drop = 0.0f;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (easing(s, k)) continue;
+      const auto [length, reach] = reach_of(k);
+      const Vec3 d = position(legs_[k].hip) + delta - s.target[k];
+      const float vertical = d.dot(up);
+      const float horizontal2 = std::max(0.0f, d.squaredNorm() - vertical * vertical);
+      const float room = reach * reach - horizontal2;
+      const float need = room > 0.0f ? vertical - std::sqrt(room) : vertical;
+      drop = std::max(drop, std::min(need, max_pelvis_drop_ * length));
+    }
+    return drop;
+  }
+
+  // The pelvis drop planned over the whole clip. Worked out per frame as a maximum over the
+  // legs, the drop comes and goes wherever one leg needs it for a few frames. The whole clip is
+  // known, so the per-frame need (pelvis_need, the frame's own targets) is taken at twice the key
+  // rate (at least 60 per second), widened to its maximum over +-ease/2 seconds, and eased by a
+  // kernel shaped like the quintic's slope: each step of the widened need becomes the plant
+  // weight's quintic easing over `ease` seconds, C2, and never below the need at any sample
+  // (every sample under the kernel is at least it). Cyclic in a loop. Wider is not better: the
+  // pelvis held low around a need bends the legs that did not need it, and a nearly straight knee
+  // bends sharply for a few millimetres (on the walker the peak rose to 1.5x the source's with a
+  // 0.3 s ease, counting the easing legs).
+  void plan_pelvis_drop(const Skeleton& skeleton, const Clip& clip, float ease, float align) {
+    drop_curve_.clear();
+    const std::size_t joints = static_cast<std::size_t>(skeleton.joint_count());
+    std::vector<Transform> local(joints);
+    std::vector<Mat4> model(joints);
+    SamplingCache cache;
+    const float rate = 2.0f * std::max(key_rate(clip), 30.0f);
+    const int steps =
+        plan_.period > 0.0f ? std::max(1, static_cast<int>(std::ceil(plan_.period * rate))) : 0;
+    drop_step_ = steps > 0 ? plan_.period / static_cast<float>(steps) : 0.0f;
+    auto scratch = make_state(skeleton);
+    auto& s = static_cast<FootPlantState&>(*scratch);
+    std::vector<float> need(static_cast<std::size_t>(steps) + 1, 0.0f);
+    for (int i = 0; i <= steps; ++i) {
+      const float t = plan_.start_time + drop_step_ * static_cast<float>(i);
+      sample(clip, skeleton, t, cache, local);
+      local_to_model(skeleton, local, model);
+      const Vec3 travel = root_travel(t);
+      if (travel != Vec3::Zero()) {
+        const int parent = skeleton.parents[root_];
+        local[static_cast<std::size_t>(root_)].translation +=
+            parent >= 0
+                ? Vec3(model[static_cast<std::size_t>(parent)].topLeftCorner<3, 3>().inverse() *
+                       travel)
+                : travel;
+        local_to_model(skeleton, local, model);
+      }
+      const auto position = [&](int joint) {
+        return Vec3(model[static_cast<std::size_t>(joint)].col(3).head<3>());
+      };
+      const FeetPlaced placed = place_feet(t, align, position, s);
+      Vec3 delta = Vec3::Zero();
+      need[static_cast<std::size_t>(i)] = pelvis_need(position, s, placed.lowest_lift, delta);
+    }
+    if (steps == 0) {
+      drop_curve_ = need;
+      return;
+    }
+    // A loop's last sample is its first: the cycle has `steps` samples.
+    const int count = plan_.looping ? steps : steps + 1;
+    const auto at = [&](const std::vector<float>& values, int i) {
+      if (plan_.looping) return values[static_cast<std::size_t>(((i % count) + count) % count)];
+      return values[static_cast<std::size_t>(std::clamp(i, 0, count - 1))];
+    };
+    const int w = std::max(1, static_cast<int>(std::lround(0.5f * ease / drop_step_)));
+    std::vector<float> widened(static_cast<std::size_t>(count), 0.0f);
+    for (int i = 0; i < count; ++i)
+      for (int j = -w; j <= w; ++j)
+        widened[static_cast<std::size_t>(i)] =
+            std::max(widened[static_cast<std::size_t>(i)], at(need, i + j));
+    std::vector<float> kernel(static_cast<std::size_t>(2 * w + 1));
+    float sum = 0.0f;
+    for (int j = -w; j <= w; ++j) {
+      const float x = static_cast<float>(j + w + 1) / static_cast<float>(2 * w + 2);
+      kernel[static_cast<std::size_t>(j + w)] = x * x * (1.0f - x) * (1.0f - x);
+      sum += kernel[static_cast<std::size_t>(j + w)];
+    }
+    drop_curve_.assign(static_cast<std::size_t>(steps) + 1, 0.0f);
+    for (int i = 0; i <= steps; ++i) {
+      float eased = 0.0f;
+      for (int j = -w; j <= w; ++j)
+        eased += kernel[static_cast<std::size_t>(j + w)] / sum * at(widened, i + j);
+      // Rounding must not take the curve below the need it covers.
+      drop_curve_[static_cast<std::size_t>(i)] = std::max(eased, need[static_cast<std::size_t>(i)]);
+    }
+  }
+
+  // The planned drop at time t: the curve between its samples, wrapped in a loop.
+  float planned_drop(float t) const noexcept {
+    if (drop_curve_.empty()) return 0.0f;
+    if (drop_step_ <= 0.0f) return drop_curve_.front();
+    const float last = static_cast<float>(drop_curve_.size() - 1);
+    float u = (t - plan_.start_time) / drop_step_;
+    if (plan_.looping) {
+      u = std::fmod(u, last);
+      if (u < 0.0f) u += last;
+    }
+    u = std::clamp(u, 0.0f, last);
+    const std::size_t i = std::min(static_cast<std::size_t>(u), drop_curve_.size() - 2);
+    const float f = u - static_cast<float>(i);
+    return drop_curve_[i] + (drop_curve_[i + 1] - drop_curve_[i]) * f;
+  }
+
   bool bind_legs(NodeCompileContext& ctx) {
     const Skeleton& skeleton = ctx.skeleton();
     bool ok = true;
@@ -626,6 +797,10 @@ class FootPlantNode final : public SkeletalControl {
   int root_ = 0;
   int pelvis_ = -1;
   FootPlan plan_;
+  // The pelvis drop planned at compile (plan_pelvis_drop), one sample every drop_step_ seconds
+  // from the clip's start.
+  std::vector<float> drop_curve_;
+  float drop_step_ = 0.0f;
 };
 
 // FootContacts: one foot's contact state, plant weight and planted position per frame, for graphs

@@ -856,3 +856,108 @@ TEST_CASE("FootPlant: contact toe finds and holds the toes, the heels lift about
 }
 
 }  // namespace ikg
+
+namespace ikg {
+
+namespace {
+
+// The pelvis's model-space height at every frame of a bake.
+std::vector<float> pelvis_heights(const BakeResult& r, const Skeleton& s) {
+  const std::size_t joints = static_cast<std::size_t>(s.joint_count());
+  std::vector<Mat4> model(joints);
+  std::vector<float> out;
+  for (std::size_t f = 0; f < r.clip.times.size(); ++f) {
+    local_to_model(s, std::span<const Transform>(r.clip.frames).subspan(f * joints, joints), model);
+    out.push_back(test::position(model[static_cast<std::size_t>(s.find("hips"))]).y());
+  }
+  return out;
+}
+
+float largest_second_difference(const std::vector<float>& y) {
+  float worst = 0.0f;
+  for (std::size_t f = 1; f + 1 < y.size(); ++f)
+    worst = std::max(worst, std::abs(y[f + 1] - 2.0f * y[f] + y[f - 1]));
+  return worst;
+}
+
+// At every frame, the largest leg extension (hip to ankle over the leg's length) beyond the
+// larger of `allowed` and the source's own extension.
+float over_extension(const BakeResult& r, const BakeResult& source, const Skeleton& s,
+                     float allowed) {
+  const std::size_t joints = static_cast<std::size_t>(s.joint_count());
+  std::vector<Mat4> a(joints), b(joints);
+  float worst = -1.0f;
+  const char* legs[2][3] = {{"thigh_l", "calf_l", "foot_l"}, {"thigh_r", "calf_r", "foot_r"}};
+  for (std::size_t f = 0; f < r.clip.times.size(); ++f) {
+    local_to_model(s, std::span<const Transform>(r.clip.frames).subspan(f * joints, joints), a);
+    local_to_model(s, std::span<const Transform>(source.clip.frames).subspan(f * joints, joints),
+                   b);
+    for (const auto& leg : legs) {
+      const auto at = [&](const std::vector<Mat4>& m, int i) {
+        return test::position(m[static_cast<std::size_t>(s.find(leg[i]))]);
+      };
+      const float length = (at(a, 1) - at(a, 0)).norm() + (at(a, 2) - at(a, 1)).norm();
+      const float extension = (at(a, 2) - at(a, 0)).norm() / length;
+      const float source_extension = (at(b, 2) - at(b, 0)).norm() / length;
+      worst = std::max(worst, extension - std::max(allowed, source_extension));
+    }
+  }
+  return worst;
+}
+
+}  // namespace
+
+// The pelvis drop is planned over the whole clip: worked out per frame it came and went within
+// two frames where a foot eased in (15 mm on the walker). Property over random settings (fixed
+// seed): the pelvis height's largest second difference stays within 3 mm of the source's (the
+// per-frame drop: 8-27 mm over it), no leg extends beyond max_extension (or the source's own
+// extension) at any frame, feet stay planted, and pops stay within 1.1x the source's. (plant_at
+// mean is left out: its planted position lies away from where the source foot arrives, and the
+// ease toward it pops on its own, 1.5x with the plan, 1.7x without.)
+TEST_CASE(
+    "FootPlant: the pelvis drop is planned over the clip, smooth, and legs never over-extend "
+    "(walker and random settings, fixed seed)",
+    "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  const BakeResult src =
+      bake_graph(test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry()));
+  const float source_bend = largest_second_difference(pelvis_heights(src, s));
+  const float source_peak =
+      metrics(s, src.clip, nullptr, {}, Vec3::Zero()).peak_angular_acceleration;
+  std::mt19937 rng(66);
+  std::uniform_real_distribution<float> extension(0.95f, 0.99f);
+  std::uniform_real_distribution<float> blend(0.1f, 0.25f);
+  float dropped = 0.0f;
+  for (int trial = 0; trial < 7; ++trial) {
+    // Trial 0 is the sample's settings.
+    const float max_extension = trial == 0 ? 0.98f : extension(rng);
+    const float blend_time = trial == 0 ? 0.15f : blend(rng);
+    const std::string fields = "\"max_extension\": " + std::to_string(max_extension) +
+                               ", \"blend_time\": " + std::to_string(blend_time);
+    INFO("trial " << trial << ": " << fields);
+    const CompiledGraphPtr g = test::compile_ok(graph_text("", fields), s, w.clips, ik_registry());
+    const BakeResult out = bake_graph(g);
+    const std::vector<float> heights = pelvis_heights(out, s);
+    const std::vector<float> source_heights = pelvis_heights(src, s);
+    float drop = 0.0f;
+    for (std::size_t f = 0; f < heights.size(); ++f)
+      drop = std::max(drop, source_heights[f] - heights[f]);
+    dropped = std::max(dropped, drop);
+    const float bend = largest_second_difference(heights);
+    const std::vector<FootContact> contacts = planted_runs(out, g);
+    const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero());
+    INFO("pelvis: largest drop " << drop << " m, second difference " << bend << " m (source "
+                                 << source_bend << "); over-extension "
+                                 << over_extension(out, src, s, max_extension) << "; pops "
+                                 << after.peak_angular_acceleration << " (source " << source_peak
+                                 << ")");
+    CHECK(bend <= source_bend + 0.003f);
+    CHECK(over_extension(out, src, s, max_extension) <= 1e-3f);
+    CHECK(max_contact_skate(after) <= 1e-3f);
+    CHECK(after.peak_angular_acceleration <= 1.1f * source_peak);
+  }
+  CHECK(dropped > 0.01f);  // the draws do need the pelvis lowered
+}
+
+}  // namespace ikg
