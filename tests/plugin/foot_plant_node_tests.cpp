@@ -564,10 +564,9 @@ TEST_CASE(
   const int joints = s.joint_count();
   const BakeResult src =
       bake_graph(test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry()));
-  // Pops are bounded against the same planting on flat ground: the terrain must add none. (On
-  // flat ground the pelvis drop, a per-frame maximum over the legs, already lifts the walker's
-  // peak to 1.05x the source's; a draw that reshapes that drop by a few millimetres reaches
-  // 1.11x.)
+  // Pops are bounded against the same planting on flat ground (the terrain must add none) and
+  // against the source. With the pelvis drop worked out per frame, the worst draw reached 1.11x
+  // the source's; planned over the clip, 1.04x.
   const BakeResult flat =
       bake_graph(test::compile_ok(graph_text("", ""), s, w.clips, ik_registry()));
   const float flat_peak =
@@ -649,6 +648,7 @@ TEST_CASE(
          << after.peak_angular_acceleration << " rad/s2 (" << s.names[after.peak_acceleration_joint]
          << ", frame " << after.peak_acceleration_frame << ")");
     CHECK(after.peak_angular_acceleration <= 1.1f * flat_peak);
+    CHECK(after.peak_angular_acceleration <= 1.1f * source_peak);
   }
   CHECK(raised_contacts > 0);  // the draw does put toes over higher treads
 }
