@@ -308,38 +308,113 @@ void plan_terrain_rise(FootPlan& plan, const Skeleton& skeleton, const Clip& cli
   const float period = plan.period;
   const Vec3 up = Vec3::UnitY();
   const float aligns[2] = {settings.align_min, settings.align_max};
+  // The contact's frames: the contact point, the ankle and the toe (the ankle where none).
+  struct Sampled {
+    Vec3 point, ankle, toe;
+    bool planted;  // inside the contact, not in its ease windows
+    float weight;  // the plant weight there
+    float offset;  // seconds before the contact's start (< 0) or after its end (> 0)
+  };
+  std::vector<Sampled> sampled;
   for (std::size_t k = 0; k < feet.size() && k < plan.contacts.size(); ++k) {
     const FootBones& foot = feet[k];
     for (PlannedContact& c : plan.contacts[k]) {
       c.rise = 0.0f;
-      const Vec3& g = c.ground_position;
-      const float ground_here = ground.height_at(g.x(), g.z());
-      const Vec3 normal = ground.normal_at(g.x(), g.z());
-      Quat slope = Quat::FromTwoVectors(up, normal);
-      if (!slope.coeffs().allFinite()) slope = Quat::Identity();
-      slope.normalize();
       const float length = forward(c.start, c.end, period, plan.looping && c.end < c.start);
       const int steps = std::max(1, static_cast<int>(std::ceil(length * rate)));
-      for (int i = 0; i <= steps; ++i) {
+      // The ease windows too, for the tread shift: a sole moved to just short of an edge must
+      // not reach over it as the foot eases out (the last guard would lift it there, a pop).
+      const int before = static_cast<int>(std::ceil(c.ease_in * rate));
+      const int after = static_cast<int>(std::ceil(c.ease_out * rate));
+      sampled.clear();
+      for (int i = -before; i <= steps + after; ++i) {
         float t = c.start + length * static_cast<float>(i) / static_cast<float>(steps);
-        if (plan.looping && period > 0.0f && t > plan.start_time + period) t -= period;
+        if (i < 0) t = c.start - c.ease_in * static_cast<float>(-i) / static_cast<float>(before);
+        if (i > steps)
+          t = c.start + length +
+              c.ease_out * static_cast<float>(i - steps) / static_cast<float>(after);
+        if (plan.looping && period > 0.0f) {
+          if (t > plan.start_time + period) t -= period;
+          if (t < plan.start_time) t += period;
+        }
+        t = std::clamp(t, plan.start_time, plan.start_time + period);
         sample(clip, skeleton, t, cache, local);
         local_to_model(skeleton, local, model);
-        const Vec3 point = model[idx(foot.contact)].col(3).head<3>();
         const Vec3 ankle = model[idx(foot.ankle)].col(3).head<3>();
-        // Where FootPlant puts the contact point: over its planted position, at the source's
-        // height above its flat ground (or the planted one's), on the terrain there.
-        const float above = (settings.hold_height ? g.y() : point.y()) - settings.source_ground;
-        const Vec3 planted(g.x(), ground_here + above, g.z());
-        const Vec3 moved_ankle = planted + (ankle - point);
-        for (const float align : aligns) {
-          const Quat tilt = Quat::Identity().slerp(std::clamp(align, 0.0f, 1.0f), slope);
-          for (const int bone : {foot.ankle, foot.toe}) {
-            if (bone < 0) continue;
-            const Vec3 p = moved_ankle + tilt * (Vec3(model[idx(bone)].col(3).head<3>()) - ankle);
-            const float below = ground.height_at(p.x(), p.z()) - p.y();
-            if (std::isfinite(below)) c.rise = std::max(c.rise, below);
+        sampled.push_back(
+            {model[idx(foot.contact)].col(3).head<3>(), ankle,
+             foot.toe >= 0 ? Vec3(model[idx(foot.toe)].col(3).head<3>()) : ankle,
+             i >= 0 && i <= steps,
+             i < 0 ? smoothstep01(1.0f + static_cast<float>(i) / static_cast<float>(before))
+             : i > steps
+                 ? smoothstep01(1.0f - static_cast<float>(i - steps) / static_cast<float>(after))
+                 : 1.0f,
+             i < 0       ? -c.ease_in * static_cast<float>(-i) / static_cast<float>(before)
+             : i > steps ? c.ease_out * static_cast<float>(i - steps) / static_cast<float>(after)
+                         : 0.0f});
+      }
+      // In an ease window the foot is pulled from the planted position toward the source's, which
+      // a sliding source has carried on: by (1 - weight) times the source's travel in the ground
+      // frame from the contact's nearer end.
+      const Vec3 start_point = sampled[idx(before)].point;
+      const Vec3 end_point = sampled[idx(before + steps)].point;
+      const auto eased_off = [&](const Sampled& f) {
+        if (f.planted) return Vec3(Vec3::Zero());
+        const Vec3 from = f.offset < 0.0f ? start_point : end_point;
+        Vec3 d = f.point - from - plan.velocity * f.offset;
+        d.y() = 0.0f;
+        return Vec3(d * (1.0f - f.weight));
+      };
+      // The least rise with the foot planted over g: where FootPlant puts the contact point, over
+      // g at the source's height above its flat ground (or the planted one's), on the terrain
+      // there, the ankle and the toe turned to the slope as the leg will turn them.
+      const auto rise_over = [&](const Vec3& g, bool with_ease) {
+        const float ground_here = ground.height_at(g.x(), g.z());
+        Quat slope = Quat::FromTwoVectors(up, ground.normal_at(g.x(), g.z()));
+        if (!slope.coeffs().allFinite()) slope = Quat::Identity();
+        slope.normalize();
+        float rise = 0.0f;
+        for (const Sampled& f : sampled) {
+          if (!f.planted && !with_ease) continue;
+          const float above = (settings.hold_height ? g.y() : f.point.y()) - settings.source_ground;
+          const Vec3 planted = Vec3(g.x(), ground_here + above, g.z()) + eased_off(f);
+          const Vec3 moved_ankle = planted + (f.ankle - f.point);
+          for (const float align : aligns) {
+            const Quat tilt = Quat::Identity().slerp(std::clamp(align, 0.0f, 1.0f), slope);
+            for (const Vec3& bone : {f.ankle, f.toe}) {
+              const Vec3 p = moved_ankle + tilt * (bone - f.ankle);
+              const float below = ground.height_at(p.x(), p.z()) - p.y();
+              if (std::isfinite(below)) rise = std::max(rise, below);
+            }
           }
+        }
+        return rise;
+      };
+      c.rise = rise_over(c.ground_position, false);
+      // A sole over two treads: moved along the foot by at most max_tread_shift, the whole sole
+      // may rest on one tread at the source's height above it, as an animator would place it,
+      // instead of the foot standing on the higher tread's edge. The least move that needs no
+      // rise wins, in 1 mm steps.
+      const Vec3 along = sampled[idx(before)].toe - sampled[idx(before)].ankle;
+      const Vec3 forward_dir = Vec3(along.x(), 0.0f, along.z());
+      if (c.rise > settings.rise_tolerance && settings.max_tread_shift > 0.0f &&
+          forward_dir.norm() > 1e-6f) {
+        const Vec3 dir = forward_dir.normalized();
+        const float unit = 1e-3f;  // one millimetre
+        const int count = static_cast<int>(std::floor(settings.max_tread_shift / unit));
+        for (int i = 1; i <= count; ++i) {
+          bool found = false;
+          for (const float sign : {-1.0f, 1.0f}) {
+            const Vec3 g = c.ground_position + dir * (sign * unit * static_cast<float>(i));
+            if (rise_over(g, true) <= settings.rise_tolerance) {
+              c.ground_position = g;
+              c.rise = rise_over(g, false);
+              c.tread_shift = sign * unit * static_cast<float>(i);
+              found = true;
+              break;
+            }
+          }
+          if (found) break;
         }
       }
     }

@@ -51,6 +51,9 @@ struct PlannedContact {
   // How far the planted foot stands above the source's height over the terrain, the same all
   // through the contact (plan_terrain_rise): 0 on flat ground.
   float rise = 0.0f;
+  // How far plan_terrain_rise moved the planted position along the foot so that the sole rests
+  // on one tread (max_tread_shift); 0 when it did not.
+  float tread_shift = 0.0f;
 };
 
 struct FootPlan {
@@ -115,6 +118,13 @@ struct TerrainRiseSettings {
   // per frame: both ends of its range are tried.
   float align_min = 1.0f;
   float align_max = 1.0f;
+  // How far (metres) the planted position may move along the foot, forwards or
+  // backwards, so that the whole sole rests on one tread at the source's height above it instead
+  // of rising onto the next (FootPlant's max_tread_shift); 0: off.
+  float max_tread_shift = 0.0f;
+  // The rise still counted as resting on the tread (terrain texels are bilinear: an edge is a
+  // ramp one texel wide).
+  float rise_tolerance = 5e-4f;
 };
 
 // Sets each contact's rise: the least height its planted foot must stand above the source's
@@ -122,7 +132,8 @@ struct TerrainRiseSettings {
 // will turn it, are on or above `ground` at every moment of the contact. The whole contact is
 // known, so the foot stands at one height through it rather than rising per frame, where an edge
 // reaches it (a pop). Time is sampled at twice the clip's key rate (at least 60 per second) and at
-// both ends of the contact.
+// both ends of the contact. Where a move of the planted position along the foot by at most
+// max_tread_shift needs no rise, the contact is moved instead (the least such move).
 void plan_terrain_rise(FootPlan& plan, const Skeleton& skeleton, const Clip& clip,
                        std::span<const FootBones> feet, const Ground& ground,
                        const TerrainRiseSettings& settings);

@@ -47,6 +47,7 @@ struct FootPlantState final : NodeState {
   std::vector<float> weight;
   std::vector<std::uint8_t> planted;
   std::vector<Vec3> normal;
+  std::vector<float> guard_lift;  // how far the last guard lifted each foot this frame
 };
 
 // Rotation taking unit a onto unit b along the shortest arc (identity for a == b).
@@ -219,6 +220,16 @@ class FootPlantNode final : public SkeletalControl {
                        .doc = "TwoBoneIK's soften: beyond this fraction of a leg's reach the "
                               "ankle eases into full extension (no knee pop) and falls short of "
                               "its target by up to a few mm; 1: off"},
+                      {.name = "max_tread_shift",
+                       .type = PinType::float_,
+                       .default_value = 0.025f,
+                       .min = 0.0f,
+                       .max = 1.0f,
+                       .units = "m",
+                       .doc = "on a heightfield, a planted foot whose sole lies over two treads "
+                              "moves along itself by at most this, forwards or backwards, to rest "
+                              "on one tread at the source's height above it, instead of rising "
+                              "onto the higher one; 0: off"},
                       {.name = "hold_height",
                        .type = PinType::bool_,
                        .default_value = false,
@@ -244,6 +255,7 @@ class FootPlantNode final : public SkeletalControl {
     s->weight.assign(n, 0.0f);
     s->planted.assign(n, 0);
     s->normal.assign(n, Vec3::UnitY());
+    s->guard_lift.assign(n, 0.0f);
     s->job.tip_rotation = TipRotation::match_target;
     s->job.bend_source = BendSource::incoming;
     s->job.flip_guard = true;
@@ -273,6 +285,7 @@ class FootPlantNode final : public SkeletalControl {
     max_pelvis_drop_ = ctx.param<PinType::float_>("max_pelvis_drop");
     shift_pelvis_ = ctx.param<PinType::bool_>("shift_pelvis");
     hold_height_ = ctx.param<PinType::bool_>("hold_height");
+    max_tread_shift_ = ctx.param<PinType::float_>("max_tread_shift");
     soften_ = ctx.param<PinType::float_>("soften");
     const FootPlanSettings settings = compile_plan_settings(ctx);
     source_ground_ = settings.source_ground;
@@ -325,6 +338,7 @@ class FootPlantNode final : public SkeletalControl {
       rise.hold_height = hold_height_;
       rise.align_min = 0.0f;
       rise.align_max = 1.0f;
+      rise.max_tread_shift = max_tread_shift_;
       if (const PinValue* align = ctx.constant("align_weight"))
         if (const float* value = std::get_if<float>(align))
           rise.align_min = rise.align_max = std::clamp(*value, 0.0f, 1.0f);
@@ -332,7 +346,7 @@ class FootPlantNode final : public SkeletalControl {
     }
     if (knee_from_clip_axis)
       for (Leg& leg : legs_) leg.hinge = knee_hinge(skeleton, *clip, leg.hip, leg.knee, leg.ankle);
-    if (adjust_pelvis_ && pelvis_ >= 0) {
+    {
       float align = 1.0f;
       if (const PinValue* value = ctx.constant("align_weight"))
         if (const float* constant = std::get_if<float>(value))
@@ -373,7 +387,7 @@ class FootPlantNode final : public SkeletalControl {
     if (adjust_pelvis_ && pelvis_ >= 0 && n > 0) {
       Vec3 delta = Vec3::Zero();
       const float need = pelvis_need(position, s, placed.lowest_lift, delta);
-      const float drop = std::max(planned_drop(t), need);
+      const float drop = std::max(planned(drop_curve_, t), need);
       pelvis_offset = placed.lowest_lift - drop;
       delta -= up * drop;
       for (std::size_t k = 0; k < n; ++k)
@@ -507,7 +521,12 @@ class FootPlantNode final : public SkeletalControl {
         target += (planted - target) * at.weight;
         normal = ground_.normal_at(c.ground_position.x(), c.ground_position.z());
       }
+      s.guard_lift[k] = 0.0f;
       if (ground_.kind() == Ground::Kind::heightfield) {
+        // The swing's clearance planned at compile (plan_clearance): the foot lifts over an edge
+        // ahead of it, eased, rather than where the toe meets it. Only off the plant.
+        target.y() += (1.0f - at.weight) * planned(clearance_[k], t);
+        const float before_guard = target.y();
         // The last guard, never into the terrain: where the ankle or the toe (moved with the
         // contact point, the foot turned to the slope as the legs will turn it) would still end
         // below it, the foot rises to stand on it. The planned rise keeps planted feet clear, so
@@ -522,6 +541,7 @@ class FootPlantNode final : public SkeletalControl {
           const Vec3 p = moved_ankle + tilt * (position(point) - ankle) - drift;
           target.y() += std::max(0.0f, ground_.height_at(p.x(), p.z()) - p.y());
         }
+        s.guard_lift[k] = target.y() - before_guard;
       }
       s.target[k] = target + (position(leg.ankle) - source);
       s.weight[k] = at.weight;
@@ -635,6 +655,7 @@ class FootPlantNode final : public SkeletalControl {
   // 0.3 s ease, counting the easing legs).
   void plan_pelvis_drop(const Skeleton& skeleton, const Clip& clip, float ease, float align) {
     drop_curve_.clear();
+    clearance_.assign(legs_.size(), {});
     const std::size_t joints = static_cast<std::size_t>(skeleton.joint_count());
     std::vector<Transform> local(joints);
     std::vector<Mat4> model(joints);
@@ -643,41 +664,60 @@ class FootPlantNode final : public SkeletalControl {
     const int steps =
         plan_.period > 0.0f ? std::max(1, static_cast<int>(std::ceil(plan_.period * rate))) : 0;
     drop_step_ = steps > 0 ? plan_.period / static_cast<float>(steps) : 0.0f;
+    const int w =
+        steps > 0 ? std::max(1, static_cast<int>(std::lround(0.5f * ease / drop_step_))) : 0;
     auto scratch = make_state(skeleton);
     auto& s = static_cast<FootPlantState&>(*scratch);
     std::vector<float> need(static_cast<std::size_t>(steps) + 1, 0.0f);
-    for (int i = 0; i <= steps; ++i) {
-      const float t = plan_.start_time + drop_step_ * static_cast<float>(i);
-      sample(clip, skeleton, t, cache, local);
-      local_to_model(skeleton, local, model);
-      const Vec3 travel = root_travel(t);
-      if (travel != Vec3::Zero()) {
-        const int parent = skeleton.parents[root_];
-        local[static_cast<std::size_t>(root_)].translation +=
-            parent >= 0
-                ? Vec3(model[static_cast<std::size_t>(parent)].topLeftCorner<3, 3>().inverse() *
-                       travel)
-                : travel;
+    std::vector<std::vector<float>> guard(legs_.size(), need);
+    // Two passes: the swings' clearance first (where the last guard lifts a foot, eased), then
+    // the drop for the targets with it.
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int i = 0; i <= steps; ++i) {
+        const float t = plan_.start_time + drop_step_ * static_cast<float>(i);
+        sample(clip, skeleton, t, cache, local);
         local_to_model(skeleton, local, model);
+        const Vec3 travel = root_travel(t);
+        if (travel != Vec3::Zero()) {
+          const int parent = skeleton.parents[root_];
+          const Vec3 moved =
+              parent >= 0
+                  ? Vec3(model[static_cast<std::size_t>(parent)].topLeftCorner<3, 3>().inverse() *
+                         travel)
+                  : travel;
+          local[static_cast<std::size_t>(root_)].translation += moved;
+          local_to_model(skeleton, local, model);
+        }
+        const auto position = [&](int joint) {
+          return Vec3(model[static_cast<std::size_t>(joint)].col(3).head<3>());
+        };
+        const FeetPlaced placed = place_feet(t, align, position, s);
+        if (pass == 0) {
+          for (std::size_t k = 0; k < legs_.size(); ++k)
+            guard[k][static_cast<std::size_t>(i)] = s.guard_lift[k];
+          continue;
+        }
+        Vec3 delta = Vec3::Zero();
+        need[static_cast<std::size_t>(i)] = pelvis_need(position, s, placed.lowest_lift, delta);
       }
-      const auto position = [&](int joint) {
-        return Vec3(model[static_cast<std::size_t>(joint)].col(3).head<3>());
-      };
-      const FeetPlaced placed = place_feet(t, align, position, s);
-      Vec3 delta = Vec3::Zero();
-      need[static_cast<std::size_t>(i)] = pelvis_need(position, s, placed.lowest_lift, delta);
+      if (pass == 0 && ground_.kind() == Ground::Kind::heightfield)
+        for (std::size_t k = 0; k < legs_.size(); ++k) clearance_[k] = envelope(guard[k], 2 * w);
     }
-    if (steps == 0) {
-      drop_curve_ = need;
-      return;
-    }
+    if (adjust_pelvis_ && pelvis_ >= 0) drop_curve_ = envelope(need, w);
+  }
+
+  // A smooth curve never below `need` (samples drop_step_ apart from the clip's start): the need
+  // widened to its maximum over +-w samples, eased by a kernel shaped like the quintic's slope,
+  // so each step of it becomes the plant weight's quintic over 2w samples, C2. Cyclic in a loop.
+  std::vector<float> envelope(const std::vector<float>& need, int w) const {
+    const int steps = static_cast<int>(need.size()) - 1;
+    if (steps <= 0 || w <= 0) return need;
     // A loop's last sample is its first: the cycle has `steps` samples.
     const int count = plan_.looping ? steps : steps + 1;
     const auto at = [&](const std::vector<float>& values, int i) {
       if (plan_.looping) return values[static_cast<std::size_t>(((i % count) + count) % count)];
       return values[static_cast<std::size_t>(std::clamp(i, 0, count - 1))];
     };
-    const int w = std::max(1, static_cast<int>(std::lround(0.5f * ease / drop_step_)));
     std::vector<float> widened(static_cast<std::size_t>(count), 0.0f);
     for (int i = 0; i < count; ++i)
       for (int j = -w; j <= w; ++j)
@@ -690,30 +730,31 @@ class FootPlantNode final : public SkeletalControl {
       kernel[static_cast<std::size_t>(j + w)] = x * x * (1.0f - x) * (1.0f - x);
       sum += kernel[static_cast<std::size_t>(j + w)];
     }
-    drop_curve_.assign(static_cast<std::size_t>(steps) + 1, 0.0f);
+    std::vector<float> out(need.size(), 0.0f);
     for (int i = 0; i <= steps; ++i) {
       float eased = 0.0f;
       for (int j = -w; j <= w; ++j)
         eased += kernel[static_cast<std::size_t>(j + w)] / sum * at(widened, i + j);
       // Rounding must not take the curve below the need it covers.
-      drop_curve_[static_cast<std::size_t>(i)] = std::max(eased, need[static_cast<std::size_t>(i)]);
+      out[static_cast<std::size_t>(i)] = std::max(eased, need[static_cast<std::size_t>(i)]);
     }
+    return out;
   }
 
-  // The planned drop at time t: the curve between its samples, wrapped in a loop.
-  float planned_drop(float t) const noexcept {
-    if (drop_curve_.empty()) return 0.0f;
-    if (drop_step_ <= 0.0f) return drop_curve_.front();
-    const float last = static_cast<float>(drop_curve_.size() - 1);
+  // A planned curve (drop_step_ apart) at time t: linear between its samples, wrapped in a loop.
+  float planned(const std::vector<float>& curve, float t) const noexcept {
+    if (curve.empty()) return 0.0f;
+    if (drop_step_ <= 0.0f || curve.size() < 2) return curve.front();
+    const float last = static_cast<float>(curve.size() - 1);
     float u = (t - plan_.start_time) / drop_step_;
     if (plan_.looping) {
       u = std::fmod(u, last);
       if (u < 0.0f) u += last;
     }
     u = std::clamp(u, 0.0f, last);
-    const std::size_t i = std::min(static_cast<std::size_t>(u), drop_curve_.size() - 2);
+    const std::size_t i = std::min(static_cast<std::size_t>(u), curve.size() - 2);
     const float f = u - static_cast<float>(i);
-    return drop_curve_[i] + (drop_curve_[i + 1] - drop_curve_[i]) * f;
+    return curve[i] + (curve[i + 1] - curve[i]) * f;
   }
 
   bool bind_legs(NodeCompileContext& ctx) {
@@ -790,6 +831,7 @@ class FootPlantNode final : public SkeletalControl {
   float max_pelvis_drop_ = 0.5f;
   bool shift_pelvis_ = false;
   bool hold_height_ = false;
+  float max_tread_shift_ = 0.025f;
   float soften_ = 1.0f;
   float source_ground_ = 0.0f;
   Ground ground_;
@@ -800,6 +842,8 @@ class FootPlantNode final : public SkeletalControl {
   // The pelvis drop planned at compile (plan_pelvis_drop), one sample every drop_step_ seconds
   // from the clip's start.
   std::vector<float> drop_curve_;
+  // Per foot: the swing's planned lift over edges (the same samples), on a heightfield.
+  std::vector<std::vector<float>> clearance_;
   float drop_step_ = 0.0f;
 };
 

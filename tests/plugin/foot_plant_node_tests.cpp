@@ -480,15 +480,26 @@ TEST_CASE(
       test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry());
   const BakeResult src = bake_graph(source_graph);
   const int joints = s.joint_count();
-  for (const auto& [graph, origin_z] :
-       {std::pair<const char*, float>{"walker_terrain_slope", -1.0f},
-        std::pair<const char*, float>{"walker_terrain_steps", -3.6f}}) {
-    INFO(graph);
+  struct Case {
+    std::string graph;
+    float origin_z;
+    bool shift_off;  // the steps with max_tread_shift 0: contacts rise instead of moving
+  };
+  for (const auto& [graph, origin_z, shift_off] :
+       {Case{"walker_terrain_slope", -1.0f, false}, Case{"walker_terrain_steps", -3.6f, false},
+        Case{"walker_terrain_steps", -3.6f, true}}) {
+    INFO(graph << (shift_off ? ", max_tread_shift 0" : ""));
     Heightfield placed = *field;
     placed.origin.y() = origin_z;
     auto ground = Ground::heightfield(placed);
     REQUIRE(ground);
-    auto file = load_graph(samples / "graphs" / (std::string(graph) + ".json"));
+    auto file =
+        shift_off
+            ? parse_graph(graph_text("", R"("ground": "heightfield", "ground_heightfield": ")" +
+                                             (samples / "terrain.exr").string() +
+                                             R"(", "ground_origin_z": -3.6, "max_tread_shift": 0)"),
+                          "steps_no_shift")
+            : load_graph(samples / "graphs" / (graph + ".json"));
     REQUIRE(file);
     auto g = compile(*file, CompileTarget{&s, w.clips}, ik_registry());
     INFO((g ? std::string() : g.error().message));
@@ -532,10 +543,12 @@ TEST_CASE(
       raised += high_rise > 1e-3f ? 1 : 0;
     }
     CHECK(checked > 10);
-    // On the slope the toes never reach over the ground; on the steps a planted heel's toe lies
-    // over the next tread, so that contact stands higher.
-    if (std::string(graph) == "walker_terrain_slope") CHECK(raised == 0);
-    if (std::string(graph) == "walker_terrain_steps") CHECK(raised > 0);
+    // On the slope the toes never reach over the ground. On the steps a planted heel's toe lies
+    // about 1 cm over the next tread: moved back along the foot (max_tread_shift, 25 mm by
+    // default) the whole sole rests on the lower tread at the source's height above it, so no
+    // contact rises and the planted float is the source's; with the shift off that contact
+    // stands 30 mm higher.
+    CHECK(raised == (shift_off ? 2 : 0));
 
     // No new pops: the peak joint angular acceleration within 10% of the source's.
     const MotionMetrics before = metrics(s, src.clip, nullptr, contacts, Vec3::Zero());
@@ -580,6 +593,7 @@ TEST_CASE(
   std::uniform_int_distribution<int> riser_cm(-10, 130);  // along the walk, z from -0.1 to 1.3 m
   std::uniform_int_distribution<int> rise_mm(-60, 80);
   int raised_contacts = 0;
+  int raised_without_shift = 0;
   for (int trial = 0; trial < 8; ++trial) {
     // One texel across (constant along x), 1 cm along z from -0.5 to 1.5 m.
     Heightfield field;
@@ -602,55 +616,64 @@ TEST_CASE(
     REQUIRE(write_heightfield(file, field));
     auto ground = Ground::heightfield(field);
     REQUIRE(ground);
-    const CompiledGraphPtr g =
-        test::compile_ok(graph_text("", R"("ground": "heightfield", "ground_heightfield": ")" +
-                                            file.string() + "\""),
-                         s, w.clips, ik_registry());
-    const BakeResult out = bake_graph(g);
-    const std::vector<FootContact> contacts = planted_runs(out, g);
-    REQUIRE(contacts.size() >= 2);
-    std::vector<Mat4> a(static_cast<std::size_t>(joints)), b(static_cast<std::size_t>(joints));
-    // Every frame: no ankle or toe below the terrain.
-    float deepest = 0.0f;
-    for (int f = 0; f < static_cast<int>(out.clip.times.size()); ++f) {
-      local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints), a);
-      for (const char* bone : {"foot_l", "toe_l", "foot_r", "toe_r"})
-        deepest = std::min(deepest, ground->height_above(test::position(a[s.find(bone)])));
-    }
-    CHECK(deepest >= -1e-3f);
-    for (const FootContact& c : contacts) {
-      const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
-      const int toe = s.find(c.foot == 0 ? "toe_l" : "toe_r");
-      float low_rise = 1e9f, high_rise = -1e9f, clearance = 1e9f;
-      for (int f = c.first; f <= c.last; ++f) {
+    // With the default max_tread_shift, and with it off (contacts only rise).
+    for (const bool shift_off : {false, true}) {
+      INFO((shift_off ? "max_tread_shift 0" : "max_tread_shift default"));
+      const CompiledGraphPtr g = test::compile_ok(
+          graph_text("", R"("ground": "heightfield", "ground_heightfield": ")" + file.string() +
+                             "\"" + (shift_off ? R"(, "max_tread_shift": 0)" : "")),
+          s, w.clips, ik_registry());
+      const BakeResult out = bake_graph(g);
+      const std::vector<FootContact> contacts = planted_runs(out, g);
+      REQUIRE(contacts.size() >= 2);
+      std::vector<Mat4> a(static_cast<std::size_t>(joints)), b(static_cast<std::size_t>(joints));
+      // Every frame: no ankle or toe below the terrain.
+      float deepest = 0.0f;
+      for (int f = 0; f < static_cast<int>(out.clip.times.size()); ++f) {
         local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
                        a);
-        local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints),
-                       b);
-        const float ankle_above = ground->height_above(test::position(a[ankle]));
-        const float rise = ankle_above - test::position(b[ankle]).y();
-        low_rise = std::min(low_rise, rise);
-        high_rise = std::max(high_rise, rise);
-        clearance =
-            std::min({clearance, ankle_above, ground->height_above(test::position(a[toe]))});
+        for (const char* bone : {"foot_l", "toe_l", "foot_r", "toe_r"})
+          deepest = std::min(deepest, ground->height_above(test::position(a[s.find(bone)])));
       }
-      INFO("contact of foot " << c.foot << " frames " << c.first << ".." << c.last << ": rise "
-                              << low_rise << ".." << high_rise << " m, least clearance "
-                              << clearance << " m");
-      CHECK(low_rise >= -1e-3f);
-      CHECK(high_rise - low_rise <= 1e-3f);
-      if (high_rise > 1e-3f) CHECK(clearance <= 1e-3f);
-      raised_contacts += high_rise > 1e-3f ? 1 : 0;
+      CHECK(deepest >= -1e-3f);
+      for (const FootContact& c : contacts) {
+        const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
+        const int toe = s.find(c.foot == 0 ? "toe_l" : "toe_r");
+        float low_rise = 1e9f, high_rise = -1e9f, clearance = 1e9f;
+        for (int f = c.first; f <= c.last; ++f) {
+          local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
+                         a);
+          local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints),
+                         b);
+          const float ankle_above = ground->height_above(test::position(a[ankle]));
+          const float rise = ankle_above - test::position(b[ankle]).y();
+          low_rise = std::min(low_rise, rise);
+          high_rise = std::max(high_rise, rise);
+          clearance =
+              std::min({clearance, ankle_above, ground->height_above(test::position(a[toe]))});
+        }
+        INFO("contact of foot " << c.foot << " frames " << c.first << ".." << c.last << ": rise "
+                                << low_rise << ".." << high_rise << " m, least clearance "
+                                << clearance << " m");
+        CHECK(low_rise >= -1e-3f);
+        CHECK(high_rise - low_rise <= 1e-3f);
+        if (high_rise > 1e-3f) CHECK(clearance <= 1e-3f);
+        (shift_off ? raised_without_shift : raised_contacts) += high_rise > 1e-3f ? 1 : 0;
+      }
+      const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero());
+      INFO("peak angular acceleration: source "
+           << source_peak << ", planted on flat ground " << flat_peak << ", planted "
+           << after.peak_angular_acceleration << " rad/s2 ("
+           << s.names[after.peak_acceleration_joint] << ", frame " << after.peak_acceleration_frame
+           << ")");
+      CHECK(after.peak_angular_acceleration <= 1.1f * flat_peak);
+      CHECK(after.peak_angular_acceleration <= 1.1f * source_peak);
     }
-    const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero());
-    INFO("peak angular acceleration: source "
-         << source_peak << ", planted on flat ground " << flat_peak << ", planted "
-         << after.peak_angular_acceleration << " rad/s2 (" << s.names[after.peak_acceleration_joint]
-         << ", frame " << after.peak_acceleration_frame << ")");
-    CHECK(after.peak_angular_acceleration <= 1.1f * flat_peak);
-    CHECK(after.peak_angular_acceleration <= 1.1f * source_peak);
   }
-  CHECK(raised_contacts > 0);  // the draw does put toes over higher treads
+  INFO("raised contacts: " << raised_contacts << " with the tread shift, " << raised_without_shift
+                           << " without");
+  CHECK(raised_without_shift > 0);  // the draw does put toes over higher treads
+  CHECK(raised_contacts <= raised_without_shift);
 }
 
 }  // namespace ikg
@@ -958,6 +981,115 @@ TEST_CASE(
     CHECK(after.peak_angular_acceleration <= 1.1f * source_peak);
   }
   CHECK(dropped > 0.01f);  // the draws do need the pelvis lowered
+}
+
+}  // namespace ikg
+
+namespace ikg {
+
+// Property: a riser drawn under the right foot's planted toe (fixed seed), the toe over it by
+// 3-20 mm on flat ground. Within max_tread_shift (25 mm by default) the contact moves back along
+// the foot and keeps the source's float within 3 mm, no foot point goes into the terrain, feet stay
+// planted, and pops stay within 1.1x the source's; with the shift off the contact rises onto the
+// higher tread where the planned sole reaches over it.
+TEST_CASE(
+    "FootPlant: a planted sole over two treads moves by at most max_tread_shift onto one, at the "
+    "source's float (random risers under the toes, fixed seed)",
+    "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  const std::size_t joints = static_cast<std::size_t>(s.joint_count());
+  const BakeResult src =
+      bake_graph(test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry()));
+  const float source_peak =
+      metrics(s, src.clip, nullptr, {}, Vec3::Zero()).peak_angular_acceleration;
+  // Where the planted toes lie on flat ground: the furthest forward over each contact.
+  const CompiledGraphPtr flat_graph =
+      test::compile_ok(graph_text("", ""), s, w.clips, ik_registry());
+  const BakeResult flat = bake_graph(flat_graph);
+  const std::vector<FootContact> flat_contacts = planted_runs(flat, flat_graph);
+  REQUIRE(flat_contacts.size() >= 2);
+  std::vector<Mat4> a(joints), b(joints);
+  std::vector<float> toe_z;
+  for (const FootContact& c : flat_contacts) {
+    float z = -1e9f;
+    for (int f = c.first; f <= c.last; ++f) {
+      local_to_model(s, std::span<const Transform>(flat.clip.frames).subspan(f * joints, joints),
+                     a);
+      z = std::max(z, test::position(a[s.find(c.foot == 0 ? "toe_l" : "toe_r")]).z());
+    }
+    toe_z.push_back(z);
+  }
+  test::TempDir dir("ikg_tread_shift");
+  std::mt19937 rng(25);
+  std::uniform_int_distribution<int> over_mm(3, 20);
+  std::uniform_int_distribution<int> rise_mm(20, 60);
+  int risen = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    const int which = 1;  // the right foot's, from heel strike to the clip's end
+    const float over = 0.001f * static_cast<float>(over_mm(rng));
+    const float rise = 0.001f * static_cast<float>(rise_mm(rng));
+    const float riser = toe_z[static_cast<std::size_t>(which)] - over;
+    INFO("trial " << trial << ": contact " << which << ", a " << rise << " m riser at z " << riser
+                  << ", the toe " << over << " m over it");
+    // 1 mm rows along z from -0.5 to 1.5 m, constant along x.
+    Heightfield field;
+    field.width = 1;
+    field.height = 2001;
+    field.origin = Vec2(0.0f, -0.5f);
+    field.size = Vec2(0.0f, 2.0f);
+    field.heights.assign(static_cast<std::size_t>(field.height), 0.0f);
+    for (int row = 0; row < field.height; ++row)
+      if (-0.5f + 0.001f * static_cast<float>(row) >= riser)
+        field.heights[static_cast<std::size_t>(row)] = rise;
+    const std::filesystem::path file = dir / ("riser_" + std::to_string(trial) + ".exr");
+    REQUIRE(write_heightfield(file, field));
+    auto ground = Ground::heightfield(field);
+    REQUIRE(ground);
+    for (const bool shift_off : {false, true}) {
+      INFO((shift_off ? "max_tread_shift 0" : "max_tread_shift default"));
+      const CompiledGraphPtr g = test::compile_ok(
+          graph_text("", R"("ground": "heightfield", "ground_heightfield": ")" + file.string() +
+                             "\"" + (shift_off ? R"(, "max_tread_shift": 0)" : "")),
+          s, w.clips, ik_registry());
+      const BakeResult out = bake_graph(g);
+      const std::vector<FootContact> contacts = planted_runs(out, g);
+      REQUIRE(contacts.size() == flat_contacts.size());
+      const FootContact& c = contacts[static_cast<std::size_t>(which)];
+      const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
+      // The planted ankle's height above the terrain over the source's above flat ground.
+      float high_rise = -1e9f;
+      for (int f = c.first; f <= c.last; ++f) {
+        local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
+                       a);
+        local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints),
+                       b);
+        high_rise = std::max(high_rise, ground->height_above(test::position(a[ankle])) -
+                                            test::position(b[ankle]).y());
+      }
+      float deepest = 0.0f;
+      for (std::size_t f = 0; f < out.clip.times.size(); ++f) {
+        local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
+                       a);
+        for (const char* bone : {"foot_l", "toe_l", "foot_r", "toe_r"})
+          deepest = std::min(deepest, ground->height_above(test::position(a[s.find(bone)])));
+      }
+      const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero());
+      INFO("float over the source's " << high_rise << " m, deepest " << deepest << " m, pops "
+                                      << after.peak_angular_acceleration << " (source "
+                                      << source_peak << ")");
+      CHECK(deepest >= -1e-3f);
+      CHECK(max_contact_skate(after) <= 1e-3f);
+      if (shift_off) {
+        risen += high_rise > 0.01f ? 1 : 0;
+      } else {
+        CHECK(std::abs(high_rise) <= 3e-3f);
+        // (Risen instead, a foot on a sharp riser pops: up to 1.3x the source's in these draws.)
+        CHECK(after.peak_angular_acceleration <= 1.1f * source_peak);
+      }
+    }
+  }
+  CHECK(risen >= 2);  // with the shift off, the toe's tread lifts the foot in some draws
 }
 
 }  // namespace ikg

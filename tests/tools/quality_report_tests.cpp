@@ -368,12 +368,10 @@ TEST_CASE("quality report on the terrain sample: planted feet stand on the heigh
     REQUIRE(r.baked.contacts.size() >= 2);
     CHECK(cli::max_contact_skate(r.baked) <= 0.001f);
     // Planted feet keep the source's height above the ground: their float above the terrain is
-    // the source's above its flat ground, and no planted ankle is below its planted height. On
-    // the steps a planted heel's toe lies over the next tread, so that contact stands higher for
-    // all of it, by less than one 5 cm step (the node test checks it is the least height).
-    const float rise = std::string(name) == "walker_terrain_steps.json" ? 0.05f : 0.0f;
-    CHECK(r.baked.max_float >= b.on_plane.source.max_float - 0.001f);
-    CHECK(r.baked.max_float <= b.on_plane.source.max_float + rise + 0.001f);
+    // the source's above its flat ground (on the steps a planted heel's toe lies 1 cm over the
+    // next tread, and the contact moves back onto one tread rather than rising), and no planted
+    // ankle is below its planted height.
+    CHECK(r.baked.max_float == Approx(b.on_plane.source.max_float).margin(0.001));
     for (const ContactMetrics& c : r.baked.contacts)
       for (int f = c.first; f <= c.last; ++f)
         CHECK(r.series[c.foot].baked_height[f] >= r.planted_height[c.foot] - 0.001f);
