@@ -1325,7 +1325,7 @@ GltfDocument load(const fs::path& path) {
   auto source = std::make_shared<GltfSource>();
   try {
     source->json = Json::parse(json_begin, json_begin + json_length);
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // a syntax error, or a number beyond double (1e400)
     std::string what = e.what();
     if (const auto close = what.find("] ");
         what.rfind("[json.exception", 0) == 0 && close != std::string::npos) {
@@ -1800,8 +1800,15 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
       if (offset != 0 || view.contains("byteOffset")) view["byteOffset"] = offset;
     }
   }
+  // Every key this function adds is added before it holds references into the ordered map: an
+  // insertion may reallocate it, and `views` dangled when a file without animations got its
+  // "animations" key (a heap-use-after-free under ASan).
   if (!json.contains("bufferViews") || !json["bufferViews"].is_array())
     json["bufferViews"] = Json::array();
+  if (!json.contains("accessors") || !json["accessors"].is_array())
+    json["accessors"] = Json::array();
+  if (!json.contains("animations") || !json["animations"].is_array())
+    json["animations"] = Json::array();
   Json& views = json["bufferViews"];
   if (json.contains("images")) {
     Json& images = json["images"];
@@ -1826,10 +1833,6 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
     }
   }
 
-  if (!json.contains("accessors") || !json["accessors"].is_array())
-    json["accessors"] = Json::array();
-  if (!json.contains("animations") || !json["animations"].is_array())
-    json["animations"] = Json::array();
   Json& animations = json["animations"];
   const std::size_t original_animations = animations.size();
   const int view = static_cast<int>(views.size());
@@ -1855,13 +1858,15 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
       animations.push_back(std::move(animation));
     }
   }
-  if (animations.empty()) json.erase("animations");
   if (!baked_data.empty()) {
     views.push_back(Json::object(
         {{"buffer", 0}, {"byteOffset", data.size()}, {"byteLength", baked_data.size()}}));
     append_aligned(&data, baked_data.data(), baked_data.size());
   }
-  if (views.empty()) json.erase("bufferViews");
+  // Erasing shifts the keys after the erased one: `views` and `animations` are not used after.
+  const bool no_animations = animations.empty(), no_views = views.empty();
+  if (no_animations) json.erase("animations");
+  if (no_views) json.erase("bufferViews");
   if (json["accessors"].empty()) json.erase("accessors");
 
   // The spec forbids animating a node that has a matrix: such nodes get their decomposed TRS.

@@ -167,6 +167,12 @@ TEST_CASE("glTF bad input: invalid JSON", "[runtime][gltf]") {
   expect_error(dir / "broken.gltf", {"invalid JSON", "line 2"}, &dir);
   ikg::test::write_file(dir / "array.gltf", "[1, 2, 3]");
   expect_error(dir / "array.gltf", {"invalid JSON", "not an object"}, &dir);
+  // A number beyond double is not a parse_error but an out_of_range: it came out as the JSON
+  // library's own message, its "[json.exception...]" id included.
+  ikg::test::write_file(dir / "huge.gltf", "{\"asset\": {\"version\": \"2.0\"}, \"scene\": 1e400}");
+  expect_error(dir / "huge.gltf", {"invalid JSON", "1e400"}, &dir);
+  CHECK(ikg::load_gltf(dir / "huge.gltf").error().message.find("json.exception") ==
+        std::string::npos);
   // Inside a .glb whose container is consistent: the JSON chunk starts with a stray bracket.
   std::string glb = Model().glb_bytes();
   glb[20] = '[';

@@ -500,3 +500,28 @@ TEST_CASE("glTF export: every written file passes the Khronos glTF-Validator",
   if (!report) IKG_SKIP("node or tests/node/node_modules not installed");
   CHECK(*report == "");
 }
+
+TEST_CASE("glTF export: a file without animations or buffers is copied", "[runtime][gltf]") {
+  // write_gltf adds "bufferViews", "accessors" and "animations" to the ordered JSON map; it held a
+  // reference to the first across the other insertions, which reallocated the map: a
+  // heap-use-after-free under ASan (found by fuzzing `ikgraph resample` on such a file).
+  ikg::test::TempDir dir;
+  ikg::test::write_file(dir / "still.gltf", R"({"asset": {"version": "2.0"}, "scene": 0,
+    "scenes": [{"nodes": [0]}],
+    "nodes": [{"name": "root", "children": [1]}, {"name": "joint", "translation": [0, 1, 0]}],
+    "skins": [{"joints": [0, 1]}]})");
+  auto doc = ikg::load_gltf(dir / "still.gltf");
+  REQUIRE(doc.ok());
+  REQUIRE(doc->clips.empty());
+  for (const char* name : {"out.glb", "out.gltf"}) {
+    INFO(name);
+    REQUIRE(ikg::write_gltf(*doc, {}, dir / name).ok());
+    auto back = ikg::load_gltf(dir / name);
+    REQUIRE(back.ok());
+    CHECK(back->skeletons.size() == 1);
+    const json written = document_json(dir / name);
+    CHECK(written["nodes"].size() == 2);
+    CHECK_FALSE(written.contains("animations"));
+    CHECK_FALSE(written.contains("accessors"));
+  }
+}
