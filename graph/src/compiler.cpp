@@ -215,8 +215,11 @@ bool GraphCompiler::bind_constant(int node, const PinDesc& pin, std::string_view
   if (pin.type == PinType::bone) {
     const auto& name = std::get<std::string>(value);
     if (name.empty()) {
+      // "" is "no bone", which only an optional bone may be: a node reads a required one as bound.
       value = std::int32_t{-1};
-      return true;
+      if (!pin.required()) return true;
+      error(node, field, "empty bone name (a required Bone: " + pin.doc + ")");
+      return false;
     }
     const Skeleton& skeleton = *target_.skeleton;
     const int joint = skeleton.find(name);

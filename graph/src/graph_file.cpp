@@ -1,6 +1,7 @@
 // Graph files: JSON text → GraphFile, checking the shape (docs/graph-format.md).
 #include "ikg/graph/graph_file.h"
 
+#include <algorithm>
 #include <cctype>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -39,11 +40,34 @@ class Parser {
 
   Result<GraphFile> parse(std::string_view text) {
     Json root;
+    // nlohmann keeps the last of two equal keys silently: a second node with the same id, or a
+    // pin given twice, would vanish without a word. The keys seen in each open object, in order.
+    std::vector<std::vector<std::string>> open_objects;
+    std::string duplicate;
+    const auto find_duplicates = [&](int, Json::parse_event_t event, Json& parsed) {
+      if (event == Json::parse_event_t::object_start) {
+        open_objects.emplace_back();
+      } else if (event == Json::parse_event_t::object_end) {
+        if (!open_objects.empty()) open_objects.pop_back();
+      } else if (event == Json::parse_event_t::key && !open_objects.empty()) {
+        std::vector<std::string>& keys = open_objects.back();
+        const std::string key = parsed.get<std::string>();
+        if (duplicate.empty() && std::find(keys.begin(), keys.end(), key) != keys.end()) {
+          for (std::size_t d = 0; d + 1 < open_objects.size(); ++d)
+            if (!open_objects[d].empty()) duplicate += open_objects[d].back() + ".";
+          duplicate += key;
+        }
+        keys.push_back(key);
+      }
+      return true;
+    };
     try {
-      root = Json::parse(text.begin(), text.end());
-    } catch (const Json::parse_error& e) {
+      root = Json::parse(text.begin(), text.end(), find_duplicates);
+    } catch (const Json::exception& e) {  // a syntax error, or a number beyond double (1e400)
       return Error{name_ + ": invalid JSON: " + strip_exception_id(e.what())};
     }
+    if (!duplicate.empty())
+      return Error{name_ + ": " + duplicate + ": given twice (keys of an object must differ)"};
     GraphFile graph;
     graph.name = name_;
     if (!root.is_object()) return Error{name_ + ": the graph must be a JSON object"};
@@ -153,6 +177,9 @@ Result<GraphFile> parse_graph(std::string_view text, std::string name) {
 }
 
 Result<GraphFile> load_graph(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    return Error{path.string() + ": not a regular file (a graph file)"};
   std::ifstream file(path, std::ios::binary);
   if (!file) return Error{path.string() + ": cannot open the graph file"};
   std::ostringstream text;

@@ -73,7 +73,7 @@ class DescriptorReader {
     Json root;
     try {
       root = Json::parse(text);
-    } catch (const Json::parse_error& e) {
+    } catch (const Json::exception& e) {  // a syntax error, or a number beyond double (1e400)
       return Error{name_ + ": invalid JSON: " + strip_exception_id(e.what())};
     }
     if (!root.is_object()) return Error{name_ + ": a plugin descriptor must be a JSON object"};

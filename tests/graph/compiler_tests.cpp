@@ -223,6 +223,16 @@ TEST_CASE("compile error: bone missing, with the nearest names", "[graph]") {
         "(nearest: foot_l, foot_r, root, ...)");
 }
 
+TEST_CASE("compile error: a required bone given as an empty name", "[graph]") {
+  // "" binds to "no bone"; TwoBoneIK's tip "" compiled and then asserted in its first frame.
+  Fixture f;
+  const auto e = f.single(R"("clip": {"type": "SampleClip", "clip": "Walk"},
+                             "ik": {"type": "ChainProbe", "pose": "@clip", "root": "thigh_r", "tip": ""},
+                             "out": {"type": "OutputPose", "pose": "@ik"})",
+                          "walk_plant.json: nodes.ik.tip: ");
+  CHECK(contains(e, "empty bone name"));
+}
+
 TEST_CASE("compile error: bone chain invalid for its node", "[graph]") {
   Fixture f;
   const auto e = f.single(R"("clip": {"type": "SampleClip", "clip": "Walk"},
@@ -280,6 +290,11 @@ TEST_CASE("parse errors name the file and the element, all at once", "[graph]") 
     auto r = parse_graph("{\"ikgraph\": 1,", "g.json");
     REQUIRE_FALSE(r.ok());
     CHECK(r.error().message.rfind("g.json: invalid JSON: ", 0) == 0);
+    // A number beyond double is another exception type; it escaped as an internal error.
+    auto huge = parse_graph(
+        R"({"ikgraph": 1, "nodes": {"c": {"type": "ConstFloat", "value": 1e400}}})", "g.json");
+    REQUIRE_FALSE(huge.ok());
+    CHECK(huge.error().message.rfind("g.json: invalid JSON: ", 0) == 0);
   }
   SECTION("shape") {
     auto r = parse_graph(R"({"ikgraph": 2, "extra": 1, "nodes": {
@@ -304,6 +319,27 @@ TEST_CASE("parse errors name the file and the element, all at once", "[graph]") 
     auto r = parse_graph("{}", "g.json");
     REQUIRE_FALSE(r.ok());
     CHECK(error_lines(r.error()).size() == 2);
+  }
+  SECTION("a key given twice") {
+    // The JSON library keeps the last of two equal keys: the first node vanished without a word.
+    auto node = parse_graph(R"({"ikgraph": 1, "nodes": {
+                               "ik": {"type": "TwoBoneIK", "tip": "foot_l"},
+                               "ik": {"type": "TwoBoneIK", "tip": "hand_l"},
+                               "out": {"type": "OutputPose", "pose": "@ik"}}})",
+                            "g.json");
+    REQUIRE_FALSE(node.ok());
+    CHECK(node.error().message == "g.json: nodes.ik: given twice (keys of an object must differ)");
+    auto pin = parse_graph(R"({"ikgraph": 1, "nodes": {
+                              "ik": {"type": "TwoBoneIK", "tip": "foot_l", "tip": "hand_l"}}})",
+                           "g.json");
+    REQUIRE_FALSE(pin.ok());
+    CHECK(pin.error().message ==
+          "g.json: nodes.ik.tip: given twice (keys of an object must differ)");
+    // Equal keys in different objects are fine.
+    CHECK(parse_graph(R"({"ikgraph": 1, "nodes": {"a": {"type": "X", "doc": "d"},
+                                                  "b": {"type": "X", "doc": "d"}}})",
+                      "g.json")
+              .ok());
   }
 }
 
@@ -334,4 +370,8 @@ TEST_CASE("load_graph reads a file and names it in messages", "[graph]") {
   auto missing = load_graph(dir / "nope.json");
   REQUIRE_FALSE(missing.ok());
   CHECK(contains(missing.error().message, "nope.json: cannot open"));
+  // A folder opens as a stream on Linux and read as empty text: "invalid JSON" misled.
+  auto folder = load_graph(dir.path());
+  REQUIRE_FALSE(folder.ok());
+  CHECK(contains(folder.error().message, "not a regular file"));
 }

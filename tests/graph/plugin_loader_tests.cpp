@@ -282,6 +282,8 @@ TEST_CASE("Descriptor JSON and keys are checked, every problem reported", "[plug
   const std::string f = file.string() + ": ";
 
   CHECK(errors_of("{\"FileVersion\": 1,")[0].starts_with(f + "invalid JSON: "));
+  // A number beyond double: an out_of_range exception, which escaped to the CLI's last resort.
+  CHECK(errors_of("{\"FileVersion\": 1e400}")[0].starts_with(f + "invalid JSON: "));
   CHECK(errors_of("[1]") ==
         std::vector<std::string>{f + "a plugin descriptor must be a JSON object"});
   CHECK(errors_of(descriptor_json("ApiVerison", "1")) ==
