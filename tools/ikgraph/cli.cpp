@@ -1,5 +1,6 @@
 #include "cli.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -15,6 +16,17 @@ void print_warnings(const std::vector<std::string>& warnings) {
   for (const std::string& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
 }
 
+Status check_frame_budget(const std::string& file, const Clip& clip, float fps, int joints) {
+  constexpr double max_transforms = double(1 << 26);
+  const double frames = std::floor(static_cast<double>(clip.end) * fps) + 2.0;
+  if (frames * std::max(joints, 1) <= max_transforms) return Ok{};
+  char text[160];
+  std::snprintf(text, sizeof text,
+                "%g s at %g fps is %.4g frames of %d joints, more than a bake holds",
+                static_cast<double>(clip.end), static_cast<double>(fps), frames, joints);
+  return Error{file + ": clip \"" + clip.name + "\": " + text};
+}
+
 Result<std::vector<float>> parse_times(const std::string& text) {
   std::vector<float> times;
   std::size_t begin = 0;
@@ -24,7 +36,9 @@ Result<std::vector<float>> parse_times(const std::string& text) {
     const std::string item = text.substr(begin, end - begin);
     char* stop = nullptr;
     const double t = std::strtod(item.c_str(), &stop);
-    if (item.empty() || stop != item.c_str() + item.size() || !std::isfinite(t)) {
+    // Times are floats: 1e39 is finite as a double but infinite once stored.
+    if (item.empty() || stop != item.c_str() + item.size() ||
+        !std::isfinite(static_cast<float>(t))) {
       return Error{"--times: \"" + item + "\" is not a finite time in seconds (item " +
                    std::to_string(times.size()) + ")"};
     }

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "ikg/runtime/clip.h"
 #include "ikg/runtime/result.h"
 
 namespace ikg::cli {
@@ -32,6 +33,11 @@ void add_resample_command(CLI::App& app, Run& run);
 void add_graph_command(CLI::App& app, Run& run);
 void add_bake_command(CLI::App& app, Run& run);
 void add_test_command(CLI::App& app, Run& run);
+
+// Refuses a bake or resample of `clip` at `fps` whose frames would not fit in memory (more than
+// 2^26 joint transforms, 2.7 GB): a damaged key time or a mistyped rate, not a request. Checked
+// before frame_times(), which would itself allocate them.
+Status check_frame_budget(const std::string& file, const Clip& clip, float fps, int joints);
 
 // Parses "0,0.5,1" into times; rejects empty items and non-finite values.
 Result<std::vector<float>> parse_times(const std::string& text);

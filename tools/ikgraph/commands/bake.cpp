@@ -124,6 +124,24 @@ Status write_text_atomically(const std::filesystem::path& path, const std::strin
   return Ok{};
 }
 
+// The files a graph reads by name (a heightfield, say): its string parameters that name an existing
+// file, resolved as the compiler resolves them, with the element that names each.
+std::vector<std::pair<std::filesystem::path, std::string>> files_read_by(const GraphFile& graph) {
+  std::vector<std::pair<std::filesystem::path, std::string>> files;
+  std::error_code ec;
+  for (const NodeSpec& node : graph.nodes)
+    for (const NodeField& field : node.fields) {
+      if (field.link) continue;
+      const auto value = nlohmann::json::parse(field.literal, nullptr, false);
+      if (!value.is_string() || value.get_ref<const std::string&>().empty()) continue;
+      std::filesystem::path p(value.get<std::string>());
+      if (p.is_relative() && !graph.folder.empty()) p = graph.folder / p;
+      if (std::filesystem::is_regular_file(p, ec))
+        files.emplace_back(p, "nodes." + node.id + "." + field.key);
+    }
+  return files;
+}
+
 // One input of a bake: its options (`input` and `output` set), the loaded job, the clips to bake.
 struct InputBake {
   BakeCommandOptions o;
@@ -240,6 +258,7 @@ int write_input(const InputBake& in, std::span<BakedTask> baked_tasks,
     exrs = std::move(*paths);
     for (const auto& p : exrs) {
       bool clash = std::filesystem::equivalent(o.input, p, ec) ||
+                   std::filesystem::equivalent(o.graph, p, ec) ||
                    p == std::filesystem::path(o.output) ||
                    (!o.report.empty() && p == std::filesystem::path(o.report)) ||
                    (!o.html.empty() && p == std::filesystem::path(o.html));
@@ -248,6 +267,21 @@ int write_input(const InputBake& in, std::span<BakedTask> baked_tasks,
       if (clash)
         return fail(Error{p.string() + ": the animation texture would overwrite another file of this bake"});
     }
+  }
+
+  // Nothing this input writes may replace a file its graph reads.
+  {
+    std::vector<std::filesystem::path> planned{o.output};
+    if (std::filesystem::path(o.output).extension() == ".gltf")
+      planned.push_back(std::filesystem::path(o.output).replace_extension(".bin"));
+    planned.insert(planned.end(), exrs.begin(), exrs.end());
+    for (const std::string* side : {&o.report, &o.html})
+      if (!side->empty()) planned.emplace_back(*side);
+    for (const auto& [read, element] : files_read_by(job.graph_file))
+      for (const auto& p : planned)
+        if (std::filesystem::equivalent(read, p, ec))
+          return fail(Error{p.string() + ": would overwrite " + read.string() + ", which " +
+                            o.graph + ": " + element + " reads"});
   }
 
   // All or nothing: on a failure, remove what this bake has written so far.
@@ -323,6 +357,8 @@ Result<std::vector<std::string>> plan_outputs(const BakeCommandOptions& o) {
                   .string();
     if (std::filesystem::equivalent(input, output, ec))
       return Error{output + ": the output would overwrite the input"};
+    if (std::filesystem::equivalent(o.graph, output, ec))
+      return Error{output + ": the output would overwrite the graph file"};
     const auto key = std::filesystem::weakly_canonical(output, ec);
     if (const auto it = seen.find(key); it != seen.end())
       return Error{output + ": inputs " + it->second + " and " + input +
@@ -368,7 +404,7 @@ int check_report_paths(std::span<const BakeCommandOptions> per_input) {
       if (option != std::string("--exr") &&
           (p.filename().empty() || std::filesystem::is_directory(p)))
         return fail(Error{std::string(option) + ": " + *path + " is not a file name"});
-      bool clash = false;
+      bool clash = std::filesystem::equivalent(o.graph, p, ec);
       for (const std::string& input : o.inputs)
         clash = clash || std::filesystem::equivalent(input, p, ec);
       // An --exr given for one input is checked against the other files when the clips' names are
@@ -384,7 +420,7 @@ int check_report_paths(std::span<const BakeCommandOptions> per_input) {
 }
 
 int run_bake(const BakeCommandOptions& o) {
-  if (o.fps < 0.0f || o.fps > 1000.0f)
+  if (!(o.fps >= 0.0f && o.fps <= 1000.0f))  // NaN too: never a silent default
     return fail(Error{"--fps: " + std::to_string(o.fps) + " is outside (0, 1000]"});
   if (!o.replace && o.suffix.empty())
     return fail(Error{"--suffix: empty; use --replace to overwrite the source clips"});
@@ -429,7 +465,12 @@ int run_bake(const BakeCommandOptions& o) {
       task.clip = &job->clips[index];
       if (index == 0) task.graph = job->graph;
       else task.compile = [job, index] { return job->compile_for(index); };
-      frames += frame_times(*task.clip, o.fps > 0.0f ? o.fps : key_rate(*task.clip)).size();
+      const float fps = o.fps > 0.0f ? o.fps : key_rate(*task.clip);
+      if (Status s =
+              check_frame_budget(in.o.input, *task.clip, fps, job->target_skeleton().joint_count());
+          !s)
+        return fail(s.error());
+      frames += frame_times(*task.clip, fps).size();
     }
   }
   ProgressBar bar(tasks.size(), frames);

@@ -24,7 +24,7 @@ int run_resample(const ResampleOptions& o) {
   const GltfDocument& doc = *loaded;
   print_warnings(doc.warnings);
   if (doc.skeletons.empty()) return fail(Error{o.file + ": no skins and no animated nodes"});
-  if (o.fps < 0.0f || o.fps > 1000.0f)
+  if (!(o.fps >= 0.0f && o.fps <= 1000.0f))  // NaN too: never a silent default
     return fail(Error{"--fps: " + std::to_string(o.fps) + " is outside (0, 1000]"});
 
   int skeleton_index = 0;
@@ -54,7 +54,10 @@ int run_resample(const ResampleOptions& o) {
     out.replaces = index;
     out.skeleton = skeleton_index;
     out.source_clip = &doc.clips[index];
-    out.times = frame_times(clip, o.fps > 0.0f ? o.fps : key_rate(clip));
+    const float fps = o.fps > 0.0f ? o.fps : key_rate(clip);
+    if (Status s = check_frame_budget(o.file, clip, fps, skeleton.joint_count()); !s)
+      return fail(s.error());
+    out.times = frame_times(clip, fps);
     out.frames.resize(out.times.size() * skeleton.joint_count());
     SamplingCache cache;
     cache.reset(clip);

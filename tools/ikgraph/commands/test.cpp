@@ -139,9 +139,11 @@ Result<std::vector<ReportFoot>> spec_feet(const std::string& name, const json& s
   return parse_feet(text, skeleton, name + ": feet");
 }
 
-// Runs one spec; returns false on bad input (already reported).
-bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally) {
+// Runs one spec; returns false on bad input (already reported). `at` names the element being read,
+// for the caller's message when a field has the wrong JSON type.
+bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string& at) {
   const std::string& name = spec.file;
+  at = name;
   const json& s = spec.body;
   auto string_field = [&](const char* key) -> std::string {
     return s.contains(key) && s[key].is_string() ? s[key].get<std::string>() : std::string();
@@ -178,7 +180,20 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally) {
   const Clip& clip = job.clips[clip_index];
   const Skeleton& skeleton = job.target_skeleton();
   BakeOptions options;
-  options.fps = s.value("fps", 0.0f);
+  if (s.contains("fps")) {
+    // The bake's own range: a frame count beyond it is a typo, not a request for billions of
+    // frames.
+    const json& fps = s["fps"];
+    if (!fps.is_number() || !(fps.get<double>() > 0.0 && fps.get<double>() <= 1000.0))
+      return fail(Error{name + ": fps: " + fps.dump() + " is not a frame rate in (0, 1000]"}),
+             false;
+    options.fps = fps.get<float>();
+  }
+  if (Status fits = check_frame_budget(input->string(), clip,
+                                       options.fps > 0.0f ? options.fps : key_rate(clip),
+                                       skeleton.joint_count());
+      !fits)
+    return fail(fits.error()), false;
   auto graph_for_clip = job.compile_for(clip_index);
   if (!graph_for_clip) return fail(graph_for_clip.error()), false;
   BakeResult baked = bake(*graph_for_clip, clip, options);
@@ -208,6 +223,8 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally) {
   for (std::size_t e = 0; e < s["expect"].size(); ++e) {
     const json& x = s["expect"][e];
     const std::string where = name + ": expect[" + std::to_string(e) + "]";
+    at = where;
+    if (!x.is_object()) return fail(Error{where + ": expected an object (an expectation)"}), false;
     const double tolerance = x.value("tolerance", 1e-5);
     if (x.contains("bone")) {
       const std::string bone = x.value("bone", "");
@@ -222,11 +239,25 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally) {
           for (std::size_t f = 0; f < frames; ++f) picked.push_back(f);
           frames_text = "every frame";
         } else if (sel.is_array() && !sel.empty()) {
-          for (const json& f : sel) picked.push_back(f.get<std::size_t>());
+          for (const json& f : sel) {
+            if (!f.is_number_unsigned())
+              return fail(Error{where + ".frames: " + f.dump() + " is not a frame number"}), false;
+            picked.push_back(f.get<std::size_t>());
+          }
           frames_text = std::to_string(picked.size()) + " frames";
         } else if (sel.is_object() && sel.contains("from") && sel.contains("to")) {
+          for (const char* end : {"from", "to"})
+            if (!sel[end].is_number_unsigned())
+              return fail(Error{where + ".frames." + end + ": " + sel[end].dump() +
+                                " is not a frame number"}),
+                     false;
           const std::size_t from = sel["from"].get<std::size_t>(), to = sel["to"].get<std::size_t>();
           if (to < from) return fail(Error{where + ".frames: \"to\" before \"from\""}), false;
+          // Checked before the range is listed: {"to": 1e12} must not list 1e12 frames first.
+          if (to >= frames)
+            return fail(Error{where + ".frames.to: " + std::to_string(to) +
+                              " past the last frame " + std::to_string(frames - 1)}),
+                   false;
           for (std::size_t f = from; f <= to; ++f) picked.push_back(f);
           frames_text = "frames " + std::to_string(from) + ".." + std::to_string(to);
         } else {
@@ -236,6 +267,9 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally) {
       } else {
         std::size_t f = 0;
         if (x.contains("frame")) {
+          if (!x["frame"].is_number_unsigned())
+            return fail(Error{where + ".frame: " + x["frame"].dump() + " is not a frame number"}),
+                   false;
           f = x["frame"].get<std::size_t>();
         } else if (x.contains("time")) {
           const double t = x["time"].get<double>();
@@ -480,8 +514,10 @@ int run_test(const TestOptions& o) {
   Tally tally;
   bool bad_input = false;
   for (const std::string& file : o.specs) {
+    std::string at = file;
+    std::error_code ec;
     std::ifstream in(file);
-    if (!in) {
+    if (!in || !fs::is_regular_file(file, ec)) {
       fail(Error{file + ": cannot read the test spec"});
       bad_input = true;
       continue;
@@ -493,10 +529,14 @@ int run_test(const TestOptions& o) {
       continue;
     }
     try {
-      bad_input |= !run_spec(Spec{file, std::move(body)}, o, tally);
+      bad_input |= !run_spec(Spec{file, std::move(body)}, o, tally, at);
     } catch (const json::exception& e) {
-      // A field of the wrong JSON type: one line naming the spec.
-      fail(Error{file + ": " + e.what()});
+      // A field of the wrong JSON type: one line naming the spec and the element being read.
+      std::string why = e.what();
+      if (const auto close = why.find("] ");
+          why.rfind("[json.exception.", 0) == 0 && close != std::string::npos)
+        why = why.substr(close + 2);
+      fail(Error{at + ": a field of the wrong type (" + why + ")"});
       bad_input = true;
     }
   }

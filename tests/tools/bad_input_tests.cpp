@@ -1,0 +1,180 @@
+// Hostile input to the command line, found by fuzzing: each exits 2 with one line, writes nothing.
+#include <catch2/catch.hpp>
+#include <chrono>
+
+#include "support/test_support.h"
+
+namespace fs = std::filesystem;
+using ikg::test::run_ikgraph;
+
+namespace {
+
+std::string quoted(const fs::path& p) {
+  return "'" + p.string() + "'";
+}
+
+int line_count(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+// The contract for every bad input: exit 2, one line on stderr naming `element`, and neither a JSON
+// library message nor the last-resort handler's.
+void check_rejected(const ikg::test::CommandResult& r, const std::string& element) {
+  INFO(r.err);
+  CHECK(r.exit_code == 2);
+  CHECK(line_count(r.err) == 1);
+  CHECK(r.err.find(element) != std::string::npos);
+  CHECK(r.err.find("json.exception") == std::string::npos);
+  CHECK(r.err.find("internal error") == std::string::npos);
+}
+
+std::string spec_text(const std::string& extra, const std::string& expect) {
+  const std::string graph = std::string(IKG_SOURCE_DIR) + "/samples/graphs/walker_legs_fixed.json";
+  return "{\"ikgraph_test\": 1, \"input\": \"" + ikg::test::sample_character().string() +
+         "\", \"graph\": \"" + graph + "\"" + extra + ", \"expect\": [" + expect + "]}";
+}
+
+}  // namespace
+
+TEST_CASE("a time that overflows float is not a time", "[tools][cli]") {
+  // 1e39 is a finite double but an infinite float: it printed "t": null and sampled at infinity.
+  const auto r = run_ikgraph("pose " + quoted(ikg::test::sample_character()) + " --times 0,1e39");
+  check_rejected(r, "1e39");
+}
+
+TEST_CASE("--fps nan is rejected and never taken as the default", "[tools][cli]") {
+  ikg::test::TempDir dir;
+  const auto input = ikg::test::sample_character();
+  const fs::path graph = fs::path(IKG_SOURCE_DIR) / "samples/graphs/identity.json";
+  for (const char* fps : {"nan", "-nan", "-1", "1001"}) {
+    INFO(fps);
+    check_rejected(run_ikgraph("resample " + quoted(input) + " --output " + quoted(dir / "r.glb") +
+                               " --fps " + fps),
+                   "--fps");
+    check_rejected(run_ikgraph("bake " + quoted(graph) + " --input " + quoted(input) +
+                               " --output " + quoted(dir / "b.glb") + " --fps " + fps),
+                   "--fps");
+  }
+  CHECK(fs::is_empty(dir.path()));
+}
+
+TEST_CASE("bake never writes over its graph file", "[tools][cli][bake]") {
+  ikg::test::TempDir dir;
+  const auto input = ikg::test::sample_character();
+  const fs::path graph = dir / "g.json";
+  ikg::test::write_file(
+      graph, ikg::test::read_file(std::string(IKG_SOURCE_DIR) + "/samples/graphs/identity.json"));
+  const std::string before = ikg::test::read_file(graph);
+  const std::string bake = "bake " + quoted(graph) + " --input " + quoted(input);
+  SECTION("--output") {
+    check_rejected(run_ikgraph(bake + " --output " + quoted(graph)), "graph file");
+  }
+  SECTION("--report") {
+    check_rejected(
+        run_ikgraph(bake + " --output " + quoted(dir / "o.glb") + " --report " + quoted(graph)),
+        "--report");
+  }
+  SECTION("--exr") {
+    check_rejected(
+        run_ikgraph(bake + " --output " + quoted(dir / "o.glb") + " --exr " + quoted(graph)),
+        "--exr");
+  }
+  CHECK(ikg::test::read_file(graph) == before);
+  CHECK_FALSE(fs::exists(dir / "o.glb"));
+}
+
+TEST_CASE("a folder given as a graph or a spec is one line", "[tools][cli]") {
+  ikg::test::TempDir dir;
+  check_rejected(run_ikgraph("graph dot " + quoted(dir.path())), "not a regular file");
+  // It was an uncaught filebuf exception: exit 1, "internal error".
+  check_rejected(run_ikgraph("test " + quoted(dir.path())), dir.path().filename().string());
+}
+
+TEST_CASE("ikgraph test rejects bad spec fields by name", "[tools][cli]") {
+  ikg::test::TempDir dir;
+  const std::string position = R"({"bone": "foot_l", "frame": 0, "position": [0.1, 0.25, 0.2]})";
+  const auto run_spec = [&](const std::string& extra, const std::string& expect) {
+    ikg::test::write_file(dir / "x.test.json", spec_text(extra, expect));
+    return run_ikgraph("test " + quoted(dir / "x.test.json"));
+  };
+  SECTION("fps out of range: a billion frames per second was baked") {
+    check_rejected(run_spec(", \"fps\": 1e9", position), "x.test.json: fps");
+    check_rejected(run_spec(", \"fps\": -30", position), "x.test.json: fps");
+    check_rejected(run_spec(", \"fps\": \"30\"", position), "x.test.json: fps");
+  }
+  SECTION("a frame range past the clip is refused before it is listed") {
+    const auto start = std::chrono::steady_clock::now();
+    const auto r = run_spec(
+        "", R"({"bone": "foot_l", "frames": {"from": 0, "to": 1000000000000}, "max_step": 1})");
+    check_rejected(r, "expect[0].frames.to");
+    // Listing 1e12 frames first took all the memory there is.
+    CHECK(std::chrono::steady_clock::now() - start < std::chrono::seconds(60));
+  }
+  SECTION("negative or fractional frames") {
+    check_rejected(run_spec("", R"({"bone": "foot_l", "frame": -1, "position": [0, 0, 0]})"),
+                   "expect[0].frame");
+    check_rejected(run_spec("", R"({"bone": "foot_l", "frames": [0, 2.5], "position": [0, 0, 0]})"),
+                   "expect[0].frames");
+  }
+  SECTION("a field of the wrong JSON type names its expectation") {
+    check_rejected(run_spec("", position + ", " +
+                                    R"({"bone": "foot_l", "frame": 0, "position": [0, 0, 0],
+                                        "tolerance": "tight"})"),
+                   "x.test.json: expect[1]");
+    check_rejected(run_spec("", "5"), "x.test.json: expect[0]");
+  }
+}
+
+TEST_CASE("bake never writes over a file its graph reads", "[tools][cli][bake]") {
+  ikg::test::TempDir dir;
+  const fs::path terrain = ikg::test::sample_character().parent_path() / "terrain.exr";
+  REQUIRE(fs::exists(terrain));
+  fs::copy_file(terrain, dir / "terrain.exr");
+  const std::string before = ikg::test::read_file(dir / "terrain.exr");
+  // The graph names the heightfield relative to its own folder, as the terrain samples do.
+  ikg::test::write_file(dir / "g.json", R"({"ikgraph": 1, "nodes": {
+    "clip": {"type": "SampleClip"},
+    "plant": {"type": "FootPlant", "pose": "@clip",
+              "feet": [{"bone": "foot_l", "toe": "toe_l"}, {"bone": "foot_r", "toe": "toe_r"}],
+              "ground": "heightfield", "ground_heightfield": "terrain.exr"},
+    "out": {"type": "OutputPose", "pose": "@plant"}}})");
+  const auto r = run_ikgraph("bake " + quoted(dir / "g.json") + " --input " +
+                             quoted(ikg::test::sample_character()) + " --output " +
+                             quoted(dir / "o.glb") + " --exr " + quoted(dir / "terrain.exr"));
+  check_rejected(r, "nodes.plant.ground_heightfield");
+  CHECK(ikg::test::read_file(dir / "terrain.exr") == before);
+  CHECK_FALSE(fs::exists(dir / "o.glb"));
+}
+
+TEST_CASE("a clip too long for memory at the asked rate is refused before it is baked",
+          "[tools][cli]") {
+  ikg::test::TempDir dir;
+  // One joint turning over two keys 1e7 s apart (116 days): 3e8 frames at 30 fps, 12 GB of
+  // transforms; it was a bad_alloc (exit 1, "internal error") or the machine's memory.
+  ikg::test::write_file(dir / "long.gltf", R"({"asset": {"version": "2.0"}, "scene": 0,
+    "scenes": [{"nodes": [0]}], "nodes": [{"name": "joint"}], "skins": [{"joints": [0]}],
+    "buffers": [{"byteLength": 40,
+      "uri": "data:application/octet-stream;base64,AAAAAICWGEsAAAAAAAAAAAAAAAAAAIA/AAAAAAAAAAAAAAAAAACAPw=="}],
+    "bufferViews": [{"buffer": 0, "byteLength": 8}, {"buffer": 0, "byteOffset": 8, "byteLength": 32}],
+    "accessors": [
+      {"bufferView": 0, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [1e7]},
+      {"bufferView": 1, "componentType": 5126, "count": 2, "type": "VEC4"}],
+    "animations": [{"name": "Long", "samplers": [{"input": 0, "output": 1}],
+                    "channels": [{"sampler": 0, "target": {"node": 0, "path": "rotation"}}]}]})");
+  const fs::path identity = fs::path(IKG_SOURCE_DIR) / "samples/graphs/identity.json";
+  // At its own key rate the clip is two frames, and fine.
+  REQUIRE(
+      run_ikgraph("resample " + quoted(dir / "long.gltf") + " --output " + quoted(dir / "ok.glb"))
+          .exit_code == 0);
+  fs::remove(dir / "ok.glb");
+  check_rejected(run_ikgraph("resample " + quoted(dir / "long.gltf") + " --output " +
+                             quoted(dir / "r.glb") + " --fps 30"),
+                 "clip \"Long\"");
+  check_rejected(run_ikgraph("bake " + quoted(identity) + " --input " + quoted(dir / "long.gltf") +
+                             " --output " + quoted(dir / "b.glb") + " --fps 30"),
+                 "clip \"Long\"");
+  CHECK_FALSE(fs::exists(dir / "r.glb"));
+  CHECK_FALSE(fs::exists(dir / "b.glb"));
+}
