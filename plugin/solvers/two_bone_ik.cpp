@@ -1004,12 +1004,9 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
   const Quat d_root =
       frame_to_frame(x0, y0, hinge, x1, dir * tri.sin_root - bend * tri.cos_root, z1);
 
-  // The report in model space. The parent's columns and the root's rotation are read again after
-  // a compiler barrier (memory may have changed, as far as the compiler knows): kept in registers
+  // The report in model space. The parent's columns and the root's rotation are read again after a
+  // compiler barrier (memory may have changed, as far as the compiler knows): kept in registers
   // from the start, they were spilled across the solve.
-  // The parent's columns and the root's rotation are read again after a compiler barrier (memory
-  // may have changed, as far as the compiler knows): kept in registers from the start, they were
-  // spilled across the solve.
   compiler_barrier();
   const V4 b_ms = vector_to_model(root_parent_ms, rotate(root_local.rotation, bend));
   const float bn2 = b_ms.squaredNorm();
@@ -1048,6 +1045,10 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
     result.stretch_acted = stretch_acted;
   }
   return {};
+}
+
+IkStatus TwoBoneIK::run_reference(TwoBoneIKOutput& out) const {
+  return run_general(*this, out);
 }
 
 }  // namespace ikg::ik

@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 
@@ -588,4 +589,70 @@ TEST_CASE("two-bone IK with a degenerate mid hinge falls back to the triangle, n
   const Vec3 nan(std::numeric_limits<float>::quiet_NaN(), 0, 0);
   job.mid_hinge = &nan;
   CHECK(job.validate().error == IkError::non_finite_input);
+}
+
+namespace {
+
+bool same_bits(float a, float b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool same_bits(const Quat& a, const Quat& b) { return std::memcmp(a.coeffs().data(), b.coeffs().data(), 16) == 0; }
+bool same_bits(const Vec3& a, const Vec3& b) { return std::memcmp(a.data(), b.data(), 12) == 0; }
+
+}  // namespace
+
+TEST_CASE("two-bone IK's common-case path gives the general path's bits", "[ik][two_bone]") {
+  // run() solves the common case on a path of its own; run_reference() takes the general one.
+  // Jobs drawn around the common case, with each setting that sends run() to the general path
+  // switched on now and then, so both kinds of job are compared.
+  int common = 0;
+  for (const RootCase& rc : root_cases()) {
+    SECTION(rc.name) {
+      std::mt19937 rng(4711);
+      for (int trial = 0; trial < 2000; ++trial) {
+        const Limb limb = random_limb(rng);
+        TwoBoneIK job = make_job(rc.matrix, limb);
+        const float reach = limb.l1 + limb.l2;
+        // Mostly reachable, sometimes past full extension or close to the root.
+        const Vec3 t_root = limb.locals[0].translation + random_unit(rng) * uniform(rng, 0.02f, 1.3f) * reach;
+        job.target_ms = transform_point(rc.matrix, t_root);
+        const int bend = trial % 3;
+        job.bend_source = bend == 0 ? BendSource::incoming : bend == 1 ? BendSource::pole_vector : BendSource::joint_target;
+        job.pole_ms = bend == 2 ? transform_point(rc.matrix, limb.locals[0].translation + random_unit(rng) * 0.5f)
+                                : Vec3(random_unit(rng));
+        const Vec3 previous = random_unit(rng);
+        job.previous_bend_ms = trial % 4 == 0 ? nullptr : &previous;
+        job.flip_guard = trial % 5 != 0;
+        job.stretch = trial % 7 == 0;
+        job.stretch_start = 0.9f;
+        job.soften = trial % 6 == 0 ? 0.97f : 1.0f;
+        // The settings that always take the general path.
+        const Vec3 hinge = random_unit(rng);
+        const int rare = static_cast<int>(rng() % 16);
+        if (rare == 0) job.mid_hinge = &hinge;
+        if (rare == 1) job.cap_at_input_extension = true;
+        if (rare == 2) job.position_weight = 0.6f;
+        if (rare == 3) job.twist_angle = 0.4f;
+        if (rare == 4) job.tip_rotation = TipRotation::keep_model;
+        if (rare == 5) job.pole_weight = 0.5f;
+        if (rare == 6) job.pole_weight = 0.0f;
+
+        TwoBoneIKOutput fast, general;
+        const IkStatus a = job.run(fast);
+        const IkStatus b = job.run_reference(general);
+        REQUIRE(a.ok() == b.ok());
+        INFO("trial " << trial);
+        CHECK(same_bits(fast.root_correction, general.root_correction));
+        CHECK(same_bits(fast.mid_correction, general.mid_correction));
+        CHECK(same_bits(fast.tip_correction, general.tip_correction));
+        CHECK(same_bits(fast.stretch_scale, general.stretch_scale));
+        CHECK(same_bits(fast.bend_direction_ms, general.bend_direction_ms));
+        CHECK(same_bits(fast.distance_ms, general.distance_ms));
+        CHECK(fast.reached == general.reached);
+        CHECK(fast.flip_guard_acted == general.flip_guard_acted);
+        CHECK(fast.soften_acted == general.soften_acted);
+        CHECK(fast.stretch_acted == general.stretch_acted);
+        common += rare > 6 ? 1 : 0;
+      }
+      CHECK(common > 1000);
+    }
+  }
 }

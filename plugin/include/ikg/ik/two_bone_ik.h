@@ -28,11 +28,11 @@ struct TwoBoneIKOutput {
   // The bend direction of the result (unit, model space, perpendicular to root -> tip): feed it
   // back as previous_bend_ms next frame so the flip guard can keep the bend continuous.
   Vec3 bend_direction_ms = Vec3::Zero();
-  float distance_ms = 0.0f;        // tip to target after the solve, model space, metres
-  bool reached = false;            // distance_ms <= reach_tolerance * chain length (model space)
-  bool flip_guard_acted = false;   // the pole's bend was replaced by the other analytic solution
-  bool soften_acted = false;       // the target was pulled in by the soft approach to extension
-  bool stretch_acted = false;      // stretch_scale > 1
+  float distance_ms = 0.0f;       // tip to target after the solve, model space, metres
+  bool reached = false;           // distance_ms <= reach_tolerance * chain length (model space)
+  bool flip_guard_acted = false;  // the pole's bend was replaced by the other analytic solution
+  bool soften_acted = false;      // the target was pulled in by the soft approach to extension
+  bool stretch_acted = false;     // stretch_scale > 1
 };
 
 // The job. Fill the inputs, call validate() once when the bones are bound (and whenever settings
@@ -126,6 +126,11 @@ struct TwoBoneIK {
 
   // Solves. Returns validate()'s status; on failure `out` holds identity corrections.
   IkStatus run(TwoBoneIKOutput& out) const;
+
+  // run() on its one general path, which every case takes. run() takes a shorter one in the common
+  // case (a bent limb, a full-weight pole or the incoming plane, no hinge, cap, twist, partial
+  // weights or tip rotation) that must give the same bits; tests hold the two against each other.
+  IkStatus run_reference(TwoBoneIKOutput& out) const;
 };
 
 }  // namespace ikg::ik
