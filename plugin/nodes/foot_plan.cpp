@@ -571,4 +571,51 @@ const Clip* compile_plan_clip(NodeCompileContext& ctx) {
   return nullptr;
 }
 
+std::vector<float> smooth_envelope(const std::vector<float>& need, int w, bool looping) {
+  const int steps = static_cast<int>(need.size()) - 1;
+  if (steps <= 0 || w <= 0) return need;
+  const int count = looping ? steps : steps + 1;  // distinct samples: a loop's last is its first
+  const auto at = [&](const std::vector<float>& values, int i) {
+    if (looping) return values[static_cast<std::size_t>(((i % count) + count) % count)];
+    return values[static_cast<std::size_t>(std::clamp(i, 0, count - 1))];
+  };
+  std::vector<float> widened(static_cast<std::size_t>(count), 0.0f);
+  for (int i = 0; i < count; ++i)
+    for (int j = -w; j <= w; ++j)
+      widened[static_cast<std::size_t>(i)] =
+          std::max(widened[static_cast<std::size_t>(i)], at(need, i + j));
+  std::vector<float> kernel(static_cast<std::size_t>(2 * w + 1));
+  float sum = 0.0f;
+  for (int j = -w; j <= w; ++j) {
+    const float x = static_cast<float>(j + w + 1) / static_cast<float>(2 * w + 2);
+    kernel[static_cast<std::size_t>(j + w)] = x * x * (1.0f - x) * (1.0f - x);
+    sum += kernel[static_cast<std::size_t>(j + w)];
+  }
+  std::vector<float> out(need.size(), 0.0f);
+  for (int i = 0; i <= steps; ++i) {
+    float eased = 0.0f;
+    for (int j = -w; j <= w; ++j)
+      eased += kernel[static_cast<std::size_t>(j + w)] / sum * at(widened, i + j);
+    // Rounding must not take the curve below the need it covers.
+    out[static_cast<std::size_t>(i)] = std::max(eased, need[static_cast<std::size_t>(i)]);
+  }
+  return out;
+}
+
+float sample_curve(std::span<const float> curve, float start, float step, bool looping,
+                   float t) noexcept {
+  if (curve.empty()) return 0.0f;
+  if (step <= 0.0f || curve.size() < 2) return curve.front();
+  const float last = static_cast<float>(curve.size() - 1);
+  float u = (t - start) / step;
+  if (looping) {
+    u = std::fmod(u, last);
+    if (u < 0.0f) u += last;
+  }
+  u = std::clamp(u, 0.0f, last);
+  const std::size_t i = std::min(static_cast<std::size_t>(u), curve.size() - 2);
+  const float f = u - static_cast<float>(i);
+  return curve[i] + (curve[i + 1] - curve[i]) * f;
+}
+
 }  // namespace ikg::ik::nodes

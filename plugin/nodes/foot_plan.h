@@ -165,6 +165,18 @@ std::vector<GivenContact> compile_given_contacts(NodeCompileContext& ctx, int fo
 // nullptr after reporting why not.
 const Clip* compile_plan_clip(NodeCompileContext& ctx);
 
+// Curves planned over the whole clip (the pelvis drop, a swing's clearance over edges), sampled
+// at equal steps from the clip's start; in a looping clip the last sample is the first.
+//
+// A smooth curve never below `need`: the need widened to its maximum over +-w samples, then eased
+// by a kernel shaped like the quintic's slope, so each step of it becomes smoothstep01 over 2w
+// samples (C2). Cyclic when `looping`.
+std::vector<float> smooth_envelope(const std::vector<float>& need, int w, bool looping);
+// Such a curve at time t: linear between its samples (`step` seconds apart from `start`), wrapped
+// in a loop, clamped otherwise. 0 for an empty curve. Allocation-free.
+float sample_curve(std::span<const float> curve, float start, float step, bool looping,
+                   float t) noexcept;
+
 // 0 at x <= 0, 1 at x >= 1, smooth between: zero slope and zero curvature at both ends, so a
 // blend through it adds no jump in acceleration (no pop) where it starts or stops.
 inline float smoothstep01(float x) {

@@ -1,7 +1,7 @@
-// FootPlant and FootContacts nodes: feet held where the whole clip says they are planted, on a
-// plane or a heightfield, with the pelvis lowered or raised so the legs reach, legs solved by
-// ik::TwoBoneIK (or the targets handed to FullBodyIK). Contacts and planted positions are planned
-// once at compile (foot_plan.h); a frame looks them up and solves, allocating nothing.
+// FootPlant node: feet held where the whole clip says they are planted, on a plane or a
+// heightfield, with the pelvis lowered or raised so the legs reach, legs solved by ik::TwoBoneIK
+// (or the targets handed to FullBodyIK). Contacts, planted positions and the pelvis drop are
+// planned once at compile (foot_plan.h); a frame looks them up and solves, allocating nothing.
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -701,60 +701,15 @@ class FootPlantNode final : public SkeletalControl {
         need[static_cast<std::size_t>(i)] = pelvis_need(position, s, placed.lowest_lift, delta);
       }
       if (pass == 0 && ground_.kind() == Ground::Kind::heightfield)
-        for (std::size_t k = 0; k < legs_.size(); ++k) clearance_[k] = envelope(guard[k], 2 * w);
+        for (std::size_t k = 0; k < legs_.size(); ++k)
+          clearance_[k] = smooth_envelope(guard[k], 2 * w, plan_.looping);
     }
-    if (adjust_pelvis_ && pelvis_ >= 0) drop_curve_ = envelope(need, w);
+    if (adjust_pelvis_ && pelvis_ >= 0) drop_curve_ = smooth_envelope(need, w, plan_.looping);
   }
 
-  // A smooth curve never below `need` (samples drop_step_ apart from the clip's start): the need
-  // widened to its maximum over +-w samples, eased by a kernel shaped like the quintic's slope,
-  // so each step of it becomes the plant weight's quintic over 2w samples, C2. Cyclic in a loop.
-  std::vector<float> envelope(const std::vector<float>& need, int w) const {
-    const int steps = static_cast<int>(need.size()) - 1;
-    if (steps <= 0 || w <= 0) return need;
-    // A loop's last sample is its first: the cycle has `steps` samples.
-    const int count = plan_.looping ? steps : steps + 1;
-    const auto at = [&](const std::vector<float>& values, int i) {
-      if (plan_.looping) return values[static_cast<std::size_t>(((i % count) + count) % count)];
-      return values[static_cast<std::size_t>(std::clamp(i, 0, count - 1))];
-    };
-    std::vector<float> widened(static_cast<std::size_t>(count), 0.0f);
-    for (int i = 0; i < count; ++i)
-      for (int j = -w; j <= w; ++j)
-        widened[static_cast<std::size_t>(i)] =
-            std::max(widened[static_cast<std::size_t>(i)], at(need, i + j));
-    std::vector<float> kernel(static_cast<std::size_t>(2 * w + 1));
-    float sum = 0.0f;
-    for (int j = -w; j <= w; ++j) {
-      const float x = static_cast<float>(j + w + 1) / static_cast<float>(2 * w + 2);
-      kernel[static_cast<std::size_t>(j + w)] = x * x * (1.0f - x) * (1.0f - x);
-      sum += kernel[static_cast<std::size_t>(j + w)];
-    }
-    std::vector<float> out(need.size(), 0.0f);
-    for (int i = 0; i <= steps; ++i) {
-      float eased = 0.0f;
-      for (int j = -w; j <= w; ++j)
-        eased += kernel[static_cast<std::size_t>(j + w)] / sum * at(widened, i + j);
-      // Rounding must not take the curve below the need it covers.
-      out[static_cast<std::size_t>(i)] = std::max(eased, need[static_cast<std::size_t>(i)]);
-    }
-    return out;
-  }
-
-  // A planned curve (drop_step_ apart) at time t: linear between its samples, wrapped in a loop.
+  // A planned curve (drop_step_ apart from the clip's start) at time t.
   float planned(const std::vector<float>& curve, float t) const noexcept {
-    if (curve.empty()) return 0.0f;
-    if (drop_step_ <= 0.0f || curve.size() < 2) return curve.front();
-    const float last = static_cast<float>(curve.size() - 1);
-    float u = (t - plan_.start_time) / drop_step_;
-    if (plan_.looping) {
-      u = std::fmod(u, last);
-      if (u < 0.0f) u += last;
-    }
-    u = std::clamp(u, 0.0f, last);
-    const std::size_t i = std::min(static_cast<std::size_t>(u), curve.size() - 2);
-    const float f = u - static_cast<float>(i);
-    return curve[i] + (curve[i + 1] - curve[i]) * f;
+    return sample_curve(curve, plan_.start_time, drop_step_, plan_.looping, t);
   }
 
   bool bind_legs(NodeCompileContext& ctx) {
@@ -847,95 +802,9 @@ class FootPlantNode final : public SkeletalControl {
   float drop_step_ = 0.0f;
 };
 
-// FootContacts: one foot's contact state, plant weight and planted position per frame, for graphs
-// that build their own planting from TwoBoneIK or FullBodyIK nodes.
-class FootContactsNode final : public Node {
- public:
-  static const NodeDescriptor& descriptor() {
-    static const NodeDescriptor d{
-        .type = "FootContacts",
-        .category = "IK",
-        .doc = "When one foot is planted in the whole clip, its plant weight and planted position",
-        .inputs = {},
-        .outputs =
-            {
-                {.name = "contact", .type = PinType::bool_, .doc = "planted (weight 1) this frame"},
-                {.name = "weight",
-                 .type = PinType::float_,
-                 .units = "1",
-                 .doc = "plant weight: 0 in the swing, easing to 1 over blend_time"},
-                {.name = "planted",
-                 .type = PinType::vec3,
-                 .units = "m",
-                 .doc = "the planted position of the current or nearest contact, component space, "
-                        "moving with the ground frame of an in-place clip"},
-                {.name = "ground_velocity",
-                 .type = PinType::vec3,
-                 .units = "m/s",
-                 .doc = "the ground frame's velocity (zero for root motion)"},
-            },
-        .params = concat(
-            std::vector<PinDesc>{
-                {.name = "foot", .type = PinType::bone, .doc = "the foot's contact joint (ankle)"},
-                given_contacts_param(),
-            },
-            plan_params()),
-    };
-    return d;
-  }
-
-  void compile(NodeCompileContext& ctx) override {
-    contact_ = ctx.output<PinType::bool_>("contact");
-    weight_ = ctx.output<PinType::float_>("weight");
-    planted_ = ctx.output<PinType::vec3>("planted");
-    velocity_ = ctx.output<PinType::vec3>("ground_velocity");
-    const int foot = ctx.param<PinType::bone>("foot");
-    const FootPlanSettings settings = compile_plan_settings(ctx);
-    const Clip* clip = compile_plan_clip(ctx);
-    const std::vector<GivenContact> given = compile_given_contacts(ctx, 1, clip);
-    if (foot < 0 || !clip) return;
-    const int feet[] = {foot};
-    auto plan = plan_feet(ctx.skeleton(), *clip, feet, given, settings);
-    if (!plan) {
-      ctx.error("foot", plan.error().message);
-      return;
-    }
-    plan_ = std::move(*plan);
-  }
-
-  void evaluate(EvalContext& ctx, NodeState*) const noexcept override {
-    if (plan_.contacts.empty()) {
-      ctx.pass_through("not compiled");
-      return;
-    }
-    const float t = ctx.frame().time;
-    const FootAtTime at = foot_at(plan_, 0, t);
-    const auto& contacts = plan_.contacts[0];
-    int c = at.contact >= 0 ? at.contact : (at.swing < 0.5f ? at.previous : at.next);
-    Vec3 planted = Vec3::Zero();
-    if (c >= 0) {
-      const PlannedContact& pc = contacts[static_cast<std::size_t>(c)];
-      const float time = at.contact >= 0 ? at.contact_time : pc.start;
-      planted = planted_in_model(plan_, pc, time);
-    }
-    ctx.set(contact_, at.planted);
-    ctx.set(weight_, at.weight);
-    ctx.set(planted_, planted);
-    ctx.set(velocity_, plan_.velocity);
-  }
-
- private:
-  Output<PinType::bool_> contact_;
-  Output<PinType::float_> weight_;
-  Output<PinType::vec3> planted_;
-  Output<PinType::vec3> velocity_;
-  FootPlan plan_;
-};
-
 }  // namespace
 
 Status register_foot_plant(NodeRegistry& registry) {
-  if (Status s = registry.add<FootContactsNode>(module_name); !s) return s;
   return registry.add<FootPlantNode>(module_name);
 }
 

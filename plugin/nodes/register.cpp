@@ -8,6 +8,7 @@ Status register_fabrik(NodeRegistry& registry);
 Status register_ccd(NodeRegistry& registry);
 Status register_full_body_ik(NodeRegistry& registry);
 Status register_ground(NodeRegistry& registry);
+Status register_foot_contacts(NodeRegistry& registry);
 Status register_foot_plant(NodeRegistry& registry);
 }  // namespace nodes
 
@@ -15,7 +16,8 @@ Status register_ik_nodes(NodeRegistry& registry) {
   // In the order of ik.plugin.json's NodeTypes, which is the palette's order.
   for (Status (*add)(NodeRegistry&) :
        {&nodes::register_two_bone_ik, &nodes::register_fabrik, &nodes::register_ccd,
-        &nodes::register_full_body_ik, &nodes::register_ground, &nodes::register_foot_plant}) {
+        &nodes::register_full_body_ik, &nodes::register_ground, &nodes::register_foot_contacts,
+        &nodes::register_foot_plant}) {
     if (Status s = add(registry); !s) return s;
   }
   return Ok{};
