@@ -24,11 +24,16 @@ function(ikg_add_test_suite layer)
   add_dependencies(ikg_${layer}_tests ikgraph ikg_sample_character)
   # Test cases tagged [validator] run the Khronos glTF-Validator from tests/node, so they wait for
   # its `npm ci` fixture and carry the node label (one label: Catch.cmake flattens lists).
-  catch_discover_tests(ikg_${layer}_tests TEST_SPEC "~[validator]~[chromium]" PROPERTIES LABELS ${layer})
-  catch_discover_tests(ikg_${layer}_tests TEST_SPEC "[validator]"
+  # --warn NoTests: a ctest entry whose name does not select its test case fails instead of
+  # passing with nothing run (a ';' in a test name splits it in CMake's lists, and a leading '-'
+  # reads as an option: names use neither).
+  catch_discover_tests(ikg_${layer}_tests TEST_SPEC "~[validator]~[chromium]" EXTRA_ARGS --warn NoTests
+                       PROPERTIES LABELS ${layer})
+  catch_discover_tests(ikg_${layer}_tests TEST_SPEC "[validator]" EXTRA_ARGS --warn NoTests
                        PROPERTIES LABELS node FIXTURES_REQUIRED node_modules)
   # [chromium]: pages rendered in headless Chromium (skipped with a message where it is absent).
-  catch_discover_tests(ikg_${layer}_tests TEST_SPEC "[chromium]" PROPERTIES LABELS chromium)
+  catch_discover_tests(ikg_${layer}_tests TEST_SPEC "[chromium]" EXTRA_ARGS --warn NoTests
+                       PROPERTIES LABELS chromium)
 endfunction()
 
 ikg_add_test_suite(runtime)

@@ -364,7 +364,7 @@ TEST_CASE("FootPlant: bad feet, contacts and bones are one line each", "[plugin]
 namespace ikg {
 
 TEST_CASE(
-    "FootPlant: CesiumMan and the Fox walk in place; skate falls by 90% in both output modes, no "
+    "FootPlant: CesiumMan and the Fox walk in place: skate falls by 90% in both output modes, no "
     "new pops",
     "[plugin][foot_plant]") {
   struct Case {

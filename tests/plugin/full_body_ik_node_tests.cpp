@@ -514,7 +514,7 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "FullBodyIK: stateless frames do not depend on history; the warm start restarts cold "
+    "FullBodyIK: stateless frames do not depend on history, the warm start restarts cold "
     "after a gap",
     "[plugin][full_body_ik_node]") {
   const Walker& w = walker();

@@ -127,7 +127,7 @@ TEST_CASE("animation textures are deterministic byte for byte", "[runtime][exr]"
   CHECK(a == ikg::test::read_file(dir / "other name.exr"));
 }
 
-TEST_CASE("animation texture errors are one line naming the file; nothing is left behind",
+TEST_CASE("animation texture errors are one line naming the file, and nothing is left behind",
           "[runtime][exr]") {
   const Walker w = walker();
   const ikg::Skeleton& skeleton = w.doc.skeletons[0];

@@ -186,7 +186,7 @@ TEST_CASE("contacts match the stance phases of random gaits, root motion and in 
   }
 }
 
-TEST_CASE("a contact over the seam of a looping clip is one contact; metrics_contacts splits it",
+TEST_CASE("a contact over the seam of a looping clip is one contact, and metrics_contacts splits it",
           "[runtime]") {
   const Skeleton s = two_feet();
   Gait g;  // the right foot's stance starts half way and runs over the end
@@ -224,7 +224,7 @@ TEST_CASE("a contact over the seam of a looping clip is one contact; metrics_con
   CHECK(parts == 2);
 }
 
-TEST_CASE("hysteresis keeps a noisy stance whole; short contacts drop, short gaps close",
+TEST_CASE("hysteresis keeps a noisy stance whole, short contacts drop, short gaps close",
           "[runtime]") {
   const Skeleton s = two_feet();
   const int n = 61;

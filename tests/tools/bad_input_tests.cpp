@@ -44,7 +44,7 @@ TEST_CASE("a time that overflows float is not a time", "[tools][cli]") {
   check_rejected(r, "1e39");
 }
 
-TEST_CASE("--fps nan is rejected and never taken as the default", "[tools][cli]") {
+TEST_CASE("bake and resample reject --fps nan, never taking it as the default", "[tools][cli]") {
   ikg::test::TempDir dir;
   const auto input = ikg::test::sample_character();
   const fs::path graph = fs::path(IKG_SOURCE_DIR) / "samples/graphs/identity.json";

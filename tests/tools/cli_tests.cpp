@@ -216,7 +216,7 @@ TEST_CASE("bake is deterministic, keeps the last frame, and bakes every clip", "
   CHECK_FALSE(fs::exists(dir / "never.glb"));
 }
 
-TEST_CASE("bake --exr writes a readable animation texture; a failing bake writes nothing",
+TEST_CASE("bake --exr writes a readable animation texture, a failing bake writes nothing",
           "[tools][cli][bake][exr]") {
   ikg::test::TempDir dir;
   const auto input = ikg::test::sample_character();
