@@ -502,6 +502,20 @@ IkStatus check_rules(const TwoBoneIK& j) {
   return detail::scale_rotation(detail::positive_w(tip_corr.normalized()), j.rotation_weight);
 }
 
+// Whether a finished solve is finite. Finite inputs can still overflow float in the solve's
+// squares and products (a target ~1e19 away, or a parent that magnifies a far one): then the job
+// fails with identity corrections rather than handing NaN or infinity on. x * 0 is 0 for finite x.
+inline bool finite_result(const Quat& root, const Quat& mid, const Quat& tip, const V4& bend,
+                          float k, float distance) {
+  const V4 sum = root.coeffs() + mid.coeffs() + tip.coeffs() + bend + V4(k, distance, 0.0f, 0.0f);
+  return ((sum * 0.0f).array() == 0.0f).all();
+}
+[[gnu::noinline, gnu::cold]] IkStatus overflowed(TwoBoneIKOutput& result) {
+  result = TwoBoneIKOutput{};
+  return {IkError::overflow,
+          "two-bone IK: the solve overflows float arithmetic (a target or pole far beyond reach)"};
+}
+
 // Every case run() solves, in full: the reference for run()'s common path, which gives the same
 // bits where it applies and hands every other job here.
 [[gnu::noinline]] IkStatus run_general(const TwoBoneIK& j, TwoBoneIKOutput& result) {
@@ -820,6 +834,9 @@ IkStatus check_rules(const TwoBoneIK& j) {
     const float bn2 = b_ms.squaredNorm();
     if (bn2 > 0.0f) out.bend_direction_ms = v3(b_ms * detail::inv_sqrt(bn2));
   }
+  if (!finite_result(out.root_correction, out.mid_correction, out.tip_correction,
+                     v4(out.bend_direction_ms), out.stretch_scale, out.distance_ms)) [[unlikely]]
+    return overflowed(result);
   result = out;
   return {};
 }
@@ -1014,10 +1031,13 @@ IkStatus TwoBoneIK::run(TwoBoneIKOutput& result) const {
   const OffTarget off =
       d == dist ? OffTarget{0.0f, true} : report_off_target(*this, V4(dir * d) - t, u, v, k);
 
+  const V4 bend_ms = bn2 > 0.0f ? V4(b_ms * detail::inv_sqrt(bn2)) : V4::Zero();
+  if (!finite_result(d_root, mid_correction, Quat::Identity(), bend_ms, k, off.distance_ms))
+      [[unlikely]]
+    return overflowed(result);
   result.root_correction = d_root;
   result.mid_correction = mid_correction;
   result.tip_correction = Quat::Identity();
-  const V4 bend_ms = bn2 > 0.0f ? V4(b_ms * detail::inv_sqrt(bn2)) : V4::Zero();
 #if defined(__SSE__) || defined(_M_X64)
   if constexpr (packed_output) {
     // Two whole stores for the scalars: (stretch_scale, bend_direction_ms) and (distance_ms,

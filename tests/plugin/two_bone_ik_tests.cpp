@@ -656,3 +656,40 @@ TEST_CASE("two-bone IK's common-case path gives the general path's bits", "[ik][
     }
   }
 }
+
+TEST_CASE("two-bone IK: finite targets and poles far beyond float's comfort never give NaN", "[ik][two_bone]") {
+  // Squares of coordinates past ~1e19 overflow float: the solve then fails with identity
+  // corrections (IkError::overflow), on both of run()'s paths, instead of returning infinities.
+  std::mt19937 rng(31337);
+  int overflowed = 0;
+  for (const RootCase& rc : root_cases()) {
+    for (int trial = 0; trial < 400; ++trial) {
+      const Limb limb = random_limb(rng);
+      TwoBoneIK job = make_job(rc.matrix, limb);
+      const float far = std::pow(10.0f, uniform(rng, 15.0f, 38.0f));
+      job.target_ms = random_unit(rng) * far;
+      if (trial % 3 == 0) job.target_ms = Vec3::Constant(far);
+      job.bend_source = trial % 2 ? BendSource::pole_vector : BendSource::joint_target;
+      job.pole_ms = trial % 4 == 0 ? Vec3(random_unit(rng) * far) : Vec3(random_unit(rng));
+      job.stretch = trial % 5 == 0;
+      if (trial % 7 == 0) job.mid_hinge = &job.pole_ms;  // any finite direction
+      for (auto run : {&TwoBoneIK::run, &TwoBoneIK::run_reference}) {
+        TwoBoneIKOutput out;
+        const IkStatus status = (job.*run)(out);
+        INFO("trial " << trial << " far " << far);
+        CHECK((status.ok() || status.error == IkError::overflow));
+        CHECK(out.root_correction.coeffs().allFinite());
+        CHECK(out.mid_correction.coeffs().allFinite());
+        CHECK(out.tip_correction.coeffs().allFinite());
+        CHECK(out.bend_direction_ms.allFinite());
+        CHECK(std::isfinite(out.stretch_scale));
+        CHECK(std::isfinite(out.distance_ms));
+        if (!status.ok()) {
+          CHECK(out.root_correction.coeffs() == Quat::Identity().coeffs());
+          ++overflowed;
+        }
+      }
+    }
+  }
+  CHECK(overflowed > 100);  // the case is exercised
+}

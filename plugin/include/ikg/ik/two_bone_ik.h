@@ -124,7 +124,9 @@ struct TwoBoneIK {
   // when given.
   IkStatus validate() const;
 
-  // Solves. Returns validate()'s status; on failure `out` holds identity corrections.
+  // Solves. Returns validate()'s status, or IkError::overflow when finite inputs overflow the
+  // solve's float arithmetic (a target or pole ~1e19 away, or brought there by a parent that
+  // magnifies); on failure `out` holds identity corrections, never NaN or infinity.
   IkStatus run(TwoBoneIKOutput& out) const;
 
   // run() on its one general path, which every case takes. run() takes a shorter one in the common
