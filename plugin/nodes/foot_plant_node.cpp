@@ -747,7 +747,7 @@ class FootPlantNode final : public SkeletalControl {
       }
       bool chain = ctx.check_ancestor(at + ".knee", leg.knee, at + ".bone", leg.ankle);
       chain = ctx.check_ancestor(at + ".hip", leg.hip, at + ".knee", leg.knee) && chain;
-      if (leg.toe >= 0 && !skeleton.is_ancestor(leg.ankle, leg.toe)) {
+      if (leg.toe >= 0 && (leg.toe == leg.ankle || !skeleton.is_ancestor(leg.ankle, leg.toe))) {
         ctx.error(at + ".toe", "bone \"" + skeleton.names[leg.toe] +
                                    "\" is not below the ankle \"" + skeleton.names[leg.ankle] +
                                    "\"");

@@ -351,6 +351,11 @@ TEST_CASE("FootPlant: bad feet, contacts and bones are one line each", "[plugin]
       "plant": {"type": "FootPlant", "pose": "@clip", "feet": [{"bone": "foot_l", "contact": "toe"}]},
       "out": {"type": "OutputPose", "pose": "@plant"}}})"),
       "nodes.plant.feet[0].contact: contact \"toe\" needs the foot's toe");
+  // The toe must lie below the ankle: the ankle itself is not its toe.
+  one(errors(R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip"},
+      "plant": {"type": "FootPlant", "pose": "@clip", "feet": [{"bone": "toe_l", "toe": "toe_l"}]},
+      "out": {"type": "OutputPose", "pose": "@plant"}}})"),
+      "nodes.plant.feet[0].toe: bone \"toe_l\" is not below the ankle \"toe_l\"");
   const auto bad_bone = errors(R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip"},
       "plant": {"type": "FootPlant", "pose": "@clip", "feet": [{"bone": "foot_x"}]},
       "out": {"type": "OutputPose", "pose": "@plant"}}})");
