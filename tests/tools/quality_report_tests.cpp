@@ -404,6 +404,13 @@ TEST_CASE("quality report: --feet names bones of the skeleton", "[tools][quality
   CHECK(unknown.error().message == "--feet: \"toe_x\" not in the skeleton");
   CHECK_FALSE(cli::parse_feet("foot_l,", s, "--feet").ok());
   CHECK_FALSE(cli::parse_feet("foot_l:", s, "--feet").ok());
+  const auto not_below = cli::parse_feet("foot_l:toe_r", s, "--feet");
+  REQUIRE_FALSE(not_below.ok());
+  CHECK(not_below.error().message == "--feet: \"toe_r\" is not below the ankle \"foot_l\"");
+  CHECK_FALSE(cli::parse_feet("foot_l:foot_l", s, "--feet").ok());
+  const auto twice = cli::parse_feet("foot_l:toe_l,foot_l", s, "--feet");
+  REQUIRE_FALSE(twice.ok());
+  CHECK(twice.error().message == "--feet: \"foot_l\" is given twice");
 }
 
 TEST_CASE("html report: plots, shaded contacts and a filmstrip, self-contained and stable",

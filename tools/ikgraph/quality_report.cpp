@@ -227,7 +227,11 @@ Result<std::vector<ReportFoot>> parse_feet(std::string_view text, const Skeleton
     if (!toe.empty()) {
       foot.toe = skeleton.find(toe);
       if (foot.toe < 0) return Error{what + ": \"" + toe + "\" not in the skeleton"};
+      if (foot.toe == foot.ankle || !skeleton.is_ancestor(foot.ankle, foot.toe))
+        return Error{what + ": \"" + toe + "\" is not below the ankle \"" + ankle + "\""};
     }
+    for (const ReportFoot& other : feet)
+      if (other.ankle == foot.ankle) return Error{what + ": \"" + ankle + "\" is given twice"};
     foot.leg = leg_of(skeleton, guessed, foot.ankle);
     feet.push_back(foot);
     start = end + 1;
