@@ -70,6 +70,24 @@ const OutputTrace& trace(const BakeResult& r, const CompiledGraphPtr& g, const s
   return r.traces.front();
 }
 
+// Frame f of a baked clip in model space.
+void model_at(const Skeleton& s, const BakedClip& clip, std::size_t f, std::vector<Mat4>& model) {
+  const std::size_t joints = static_cast<std::size_t>(s.joint_count());
+  local_to_model(s, std::span<const Transform>(clip.frames).subspan(f * joints, joints), model);
+}
+
+// The walker's lowest ankle or toe over a baked clip, height above `ground` (negative: in it).
+float deepest_foot_point(const Skeleton& s, const BakedClip& clip, const Ground& ground) {
+  std::vector<Mat4> model(static_cast<std::size_t>(s.joint_count()));
+  float deepest = 0.0f;
+  for (std::size_t f = 0; f < clip.times.size(); ++f) {
+    model_at(s, clip, f, model);
+    for (const char* bone : {"foot_l", "toe_l", "foot_r", "toe_r"})
+      deepest = std::min(deepest, ground.height_above(test::position(model[s.find(bone)])));
+  }
+  return deepest;
+}
+
 // The node's planted frames as contacts: runs where contact_k is 1.
 std::vector<FootContact> planted_runs(const BakeResult& r, const CompiledGraphPtr& g) {
   std::vector<FootContact> out;
@@ -107,8 +125,8 @@ std::vector<PlantedHeight> planted_heights(const BakeResult& out, const BakeResu
     PlantedHeight h{c};
     for (std::size_t f = static_cast<std::size_t>(c.first); f <= static_cast<std::size_t>(c.last);
          ++f) {
-      local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints), a);
-      local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints), b);
+      model_at(s, out.clip, f, a);
+      model_at(s, src.clip, f, b);
       const float ankle_above = ground.height_above(test::position(a[ankle]));
       const float rise = ankle_above - test::position(b[ankle]).y();
       h.low_rise = std::min(h.low_rise, rise);
@@ -270,8 +288,8 @@ TEST_CASE("FootPlant: planted feet follow a sloped plane, the pelvis follows the
   for (const FootContact& c : contacts) {
     const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
     for (int f = c.first; f <= c.last; ++f) {
-      local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints), a);
-      local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints), b);
+      model_at(s, out.clip, f, a);
+      model_at(s, src.clip, f, b);
       const Vec3 p = test::position(a[ankle]);
       const Vec3 q = test::position(b[ankle]);
       // Height above the slope (measured straight up) equals the source's above flat ground.
@@ -521,10 +539,8 @@ TEST_CASE(
       // rise, one value for the whole contact. Its least clearance: how near a foot point comes.
       float low_rise = 1e9f, high_rise = -1e9f, clearance = 1e9f;
       for (int f = c.first; f <= c.last; ++f) {
-        local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
-                       a);
-        local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints),
-                       b);
+        model_at(s, out.clip, f, a);
+        model_at(s, src.clip, f, b);
         const Vec3 p = test::position(a[ankle]);
         const Vec3 q = test::position(b[ankle]);
         const float toe_above = ground->height_above(test::position(a[toe]));
@@ -633,23 +649,15 @@ TEST_CASE(
       REQUIRE(contacts.size() >= 2);
       std::vector<Mat4> a(static_cast<std::size_t>(joints)), b(static_cast<std::size_t>(joints));
       // Every frame: no ankle or toe below the terrain.
-      float deepest = 0.0f;
-      for (int f = 0; f < static_cast<int>(out.clip.times.size()); ++f) {
-        local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
-                       a);
-        for (const char* bone : {"foot_l", "toe_l", "foot_r", "toe_r"})
-          deepest = std::min(deepest, ground->height_above(test::position(a[s.find(bone)])));
-      }
+      const float deepest = deepest_foot_point(s, out.clip, *ground);
       CHECK(deepest >= -1e-3f);
       for (const FootContact& c : contacts) {
         const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
         const int toe = s.find(c.foot == 0 ? "toe_l" : "toe_r");
         float low_rise = 1e9f, high_rise = -1e9f, clearance = 1e9f;
         for (int f = c.first; f <= c.last; ++f) {
-          local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
-                         a);
-          local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints),
-                         b);
+          model_at(s, out.clip, f, a);
+          model_at(s, src.clip, f, b);
           const float ankle_above = ground->height_above(test::position(a[ankle]));
           const float rise = ankle_above - test::position(b[ankle]).y();
           low_rise = std::min(low_rise, rise);
@@ -762,10 +770,8 @@ PlantedLegs planted_legs(const BakeResult& r, const CompiledGraphPtr& g, const S
     };
     for (std::size_t f = 0; f < planted.values.size(); ++f) {
       if (planted.values[f] == 0.0f) continue;
-      local_to_model(s, std::span<const Transform>(r.clip.frames).subspan(f * joints, joints),
-                     model);
-      local_to_model(s, std::span<const Transform>(source.clip.frames).subspan(f * joints, joints),
-                     src);
+      model_at(s, r.clip, f, model);
+      model_at(s, source.clip, f, src);
       const Vec3 want(target.values[3 * f], target.values[3 * f + 1], target.values[3 * f + 2]);
       out.miss = std::max(out.miss, (at(model, 2) - want).norm());
       const float length =
@@ -895,7 +901,7 @@ std::vector<float> pelvis_heights(const BakeResult& r, const Skeleton& s) {
   std::vector<Mat4> model(joints);
   std::vector<float> out;
   for (std::size_t f = 0; f < r.clip.times.size(); ++f) {
-    local_to_model(s, std::span<const Transform>(r.clip.frames).subspan(f * joints, joints), model);
+    model_at(s, r.clip, f, model);
     out.push_back(test::position(model[static_cast<std::size_t>(s.find("hips"))]).y());
   }
   return out;
@@ -917,9 +923,8 @@ float over_extension(const BakeResult& r, const BakeResult& source, const Skelet
   float worst = -1.0f;
   const char* legs[2][3] = {{"thigh_l", "calf_l", "foot_l"}, {"thigh_r", "calf_r", "foot_r"}};
   for (std::size_t f = 0; f < r.clip.times.size(); ++f) {
-    local_to_model(s, std::span<const Transform>(r.clip.frames).subspan(f * joints, joints), a);
-    local_to_model(s, std::span<const Transform>(source.clip.frames).subspan(f * joints, joints),
-                   b);
+    model_at(s, r.clip, f, a);
+    model_at(s, source.clip, f, b);
     for (const auto& leg : legs) {
       const auto at = [&](const std::vector<Mat4>& m, int i) {
         return test::position(m[static_cast<std::size_t>(s.find(leg[i]))]);
@@ -1019,8 +1024,7 @@ TEST_CASE(
   for (const FootContact& c : flat_contacts) {
     float z = -1e9f;
     for (int f = c.first; f <= c.last; ++f) {
-      local_to_model(s, std::span<const Transform>(flat.clip.frames).subspan(f * joints, joints),
-                     a);
+      model_at(s, flat.clip, f, a);
       z = std::max(z, test::position(a[s.find(c.foot == 0 ? "toe_l" : "toe_r")]).z());
     }
     toe_z.push_back(z);
@@ -1065,20 +1069,12 @@ TEST_CASE(
       // The planted ankle's height above the terrain over the source's above flat ground.
       float high_rise = -1e9f;
       for (int f = c.first; f <= c.last; ++f) {
-        local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
-                       a);
-        local_to_model(s, std::span<const Transform>(src.clip.frames).subspan(f * joints, joints),
-                       b);
+        model_at(s, out.clip, f, a);
+        model_at(s, src.clip, f, b);
         high_rise = std::max(high_rise, ground->height_above(test::position(a[ankle])) -
                                             test::position(b[ankle]).y());
       }
-      float deepest = 0.0f;
-      for (std::size_t f = 0; f < out.clip.times.size(); ++f) {
-        local_to_model(s, std::span<const Transform>(out.clip.frames).subspan(f * joints, joints),
-                       a);
-        for (const char* bone : {"foot_l", "toe_l", "foot_r", "toe_r"})
-          deepest = std::min(deepest, ground->height_above(test::position(a[s.find(bone)])));
-      }
+      const float deepest = deepest_foot_point(s, out.clip, *ground);
       const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero());
       INFO("float over the source's " << high_rise << " m, deepest " << deepest << " m, pops "
                                       << after.peak_angular_acceleration << " (source "
