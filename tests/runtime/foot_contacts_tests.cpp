@@ -392,3 +392,59 @@ TEST_CASE("the in-place walks of CesiumMan and Fox have a walking speed and two 
     }
   }
 }
+
+// The speed threshold on its own: a foot that never leaves its lowest height but slides faster
+// than max_speed is not planted there; with hysteresis a contact holds through speeds between
+// max_speed and (1 + hysteresis) x max_speed, without it the contact breaks.
+TEST_CASE("a foot on the ground sliding faster than max_speed is not planted, with hysteresis",
+          "[runtime]") {
+  const Skeleton s = two_feet();
+  const int n = 61;
+  std::vector<float> times;
+  for (int f = 0; f < n; ++f) times.push_back(static_cast<float>(f) / 30.0f);
+  // Foot 0 slides along +Z at 0.1 m/s, at `middle` m/s over frames 20..40, then at 0.1 m/s
+  // again; it stays at y = 0 throughout. Foot 1 stands still beside it.
+  const auto frames_for = [&](float middle) {
+    std::vector<Transform> frames;
+    float z = 0.0f;
+    for (int f = 0; f < n; ++f) {
+      if (f > 0) z += (f > 20 && f <= 40 ? middle : 0.1f) / 30.0f;
+      frames.push_back(Transform{});
+      Transform a;
+      a.translation = Vec3(0.1f, 0.0f, z);
+      frames.push_back(a);
+      Transform b;
+      b.translation = Vec3(-0.1f, 0.0f, 0.0f);
+      frames.push_back(b);
+    }
+    return frames;
+  };
+  struct Case {
+    float middle, max_speed, hysteresis;
+    bool middle_planted;
+  };
+  for (const Case& c : {Case{1.0f, 0.35f, 0.5f, false}, Case{1.0f, 2.0f, 0.5f, true},
+                        Case{0.45f, 0.35f, 0.5f, true}, Case{0.45f, 0.35f, 0.0f, false}}) {
+    INFO("middle speed " << c.middle << " m/s, max_speed " << c.max_speed << ", hysteresis "
+                         << c.hysteresis);
+    const std::vector<Transform> frames = frames_for(c.middle);
+    ContactDetectionInput in = input_for(s, frames, times, false);
+    in.settings.max_speed = c.max_speed;
+    in.settings.hysteresis = c.hysteresis;
+    auto contacts = detect_foot_contacts(in);
+    REQUIRE(contacts);
+    const std::vector<char> slid = planted(*contacts, 0, n);
+    const std::vector<char> still = planted(*contacts, 1, n);
+    for (int f = 0; f < n; ++f) {
+      INFO("frame " << f);
+      CHECK(still[static_cast<std::size_t>(f)] == 1);
+      const bool slow = f <= 18 || f >= 42;
+      const bool middle = f >= 22 && f <= 38;
+      if (slow) CHECK(slid[static_cast<std::size_t>(f)] == 1);
+      if (middle) CHECK(slid[static_cast<std::size_t>(f)] == (c.middle_planted ? 1 : 0));
+    }
+    int count = 0;
+    for (const DetectedContact& d : *contacts) count += d.foot == 0;
+    CHECK(count == (c.middle_planted ? 1 : 2));
+  }
+}
