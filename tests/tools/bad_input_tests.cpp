@@ -1,6 +1,9 @@
 // Hostile input to the command line, found by fuzzing: each exits 2 with one line, writes nothing.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
+#include <functional>
+#include <nlohmann/json.hpp>
 
 #include "support/test_support.h"
 
@@ -177,4 +180,121 @@ TEST_CASE("a clip too long for memory at the asked rate is refused before it is 
                  "clip \"Long\"");
   CHECK_FALSE(fs::exists(dir / "r.glb"));
   CHECK_FALSE(fs::exists(dir / "b.glb"));
+}
+
+TEST_CASE("ikgraph test: a number beyond float, or a negative distance, is bad input",
+          "[tools][cli]") {
+  // 1e39 is a finite double but an infinite float: the position was read as infinity, the check
+  // failed (exit 1) instead of naming the number.
+  ikg::test::TempDir dir;
+  const auto run_spec = [&](const std::string& extra, const std::string& expect) {
+    ikg::test::write_file(dir / "x.test.json", spec_text(extra, expect));
+    return run_ikgraph("test " + quoted(dir / "x.test.json"));
+  };
+  check_rejected(run_spec("", R"({"bone": "foot_l", "frame": 0, "position": [0, 1e39, 0]})"),
+                 "x.test.json: expect[0].position[1]: 1e+39 is out of float range");
+  check_rejected(run_spec("", R"({"bone": "foot_l", "frame": 0, "position": [-4e38, 0, 0]})"),
+                 "x.test.json: expect[0].position[0]");
+  check_rejected(run_spec("", R"({"bone": "foot_l", "frame": 0,
+                                  "follows": {"bone": "foot_l", "offset": [0, 0, 1e39]}})"),
+                 "x.test.json: expect[0].follows.offset[2]");
+  check_rejected(run_spec(", \"fps\": 1e39", R"({"bone": "foot_l", "frame": 0, "max_step": 1})"),
+                 "x.test.json: fps");
+  // A negative tolerance failed every check; a negative max_step turned the check off.
+  check_rejected(run_spec("", R"({"bone": "foot_l", "frame": 0, "position": [0, 0, 0],
+                                  "tolerance": -1})"),
+                 "x.test.json: expect[0].tolerance");
+  check_rejected(run_spec("", R"({"bone": "foot_l", "frames": "all", "max_step": -1})"),
+                 "x.test.json: expect[0].max_step");
+  check_rejected(run_spec("", R"({"bone": "foot_l", "frames": "all", "max_step_from_source": true})"),
+                 "x.test.json: expect[0].max_step_from_source");
+  // "The first frame at or after" a time past the clip is no frame, as a frame past it is none.
+  check_rejected(run_spec("", R"({"bone": "foot_l", "time": 1e39, "position": [0, 0, 0]})"),
+                 "x.test.json: expect[0].time");
+  // The version compared as JSON: 1e39 as an int is undefined behaviour.
+  ikg::test::write_file(dir / "v.test.json", R"({"ikgraph_test": 1e39})");
+  check_rejected(run_ikgraph("test " + quoted(dir / "v.test.json")), "v.test.json: ikgraph_test");
+  // In range, the same kinds of values run.
+  const auto ok = run_spec(", \"fps\": 1", R"({"bone": "foot_l", "time": 0, "position": [0, 3.4e38, 0],
+                                               "tolerance": 1e39})");
+  INFO(ok.err);
+  CHECK(ok.exit_code == 0);
+}
+
+TEST_CASE("--fps and a spec's fps are rates in [1, 1000] frames per second", "[tools][cli]") {
+  // 1e-30 passed the old (0, 1000] and baked two frames; 0 was taken as the default.
+  ikg::test::TempDir dir;
+  const auto input = ikg::test::sample_character();
+  for (const char* fps : {"1e-30", "0", "0.5", "-0", "1000.5", "inf"}) {
+    INFO(fps);
+    check_rejected(run_ikgraph("resample " + quoted(input) + " --output " + quoted(dir / "r.glb") +
+                               " --fps " + fps),
+                   "--fps: ");
+    ikg::test::write_file(dir / "x.test.json",
+                          spec_text(std::string(", \"fps\": ") + (fps == std::string("inf") ? "1e39" : fps),
+                                    R"({"bone": "foot_l", "frame": 0, "max_step": 1})"));
+    check_rejected(run_ikgraph("test " + quoted(dir / "x.test.json")), "x.test.json: fps: ");
+  }
+  CHECK_FALSE(fs::exists(dir / "r.glb"));
+  for (const char* fps : {"1", "1000"}) {
+    INFO(fps);
+    const auto r = run_ikgraph("resample " + quoted(input) + " --output " + quoted(dir / "r.glb") +
+                               " --fps " + fps);
+    CHECK(r.exit_code == 0);
+    CHECK(fs::exists(dir / "r.glb"));
+  }
+}
+
+TEST_CASE("ikgraph test --update-snapshots replaces a snapshot whole, or fails", "[tools][cli]") {
+  ikg::test::TempDir dir;
+  ikg::test::write_file(dir / "x.test.json", spec_text("", R"({"snapshot": "snap.json"})"));
+  ikg::test::write_file(dir / "snap.json", "old\n");
+  // A second name for the old file: written in place (a crash mid-write tears it), the new bytes
+  // show through both names; renamed into place, the old file keeps its bytes under the other.
+  fs::create_hard_link(dir / "snap.json", dir / "old.json");
+  const auto r = run_ikgraph("test " + quoted(dir / "x.test.json") + " --update-snapshots");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(ikg::test::read_file(dir / "old.json") == "old\n");
+  CHECK(ikg::test::read_file(dir / "snap.json").starts_with("{"));
+  // Nothing else left beside it, and what was written checks.
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir.path())) names.push_back(e.path().filename());
+  std::sort(names.begin(), names.end());
+  CHECK(names == std::vector<std::string>{"old.json", "snap.json", "x.test.json"});
+  CHECK(run_ikgraph("test " + quoted(dir / "x.test.json")).exit_code == 0);
+  // A snapshot that cannot be written is bad input, not "rewritten".
+  ikg::test::write_file(dir / "y.test.json", spec_text("", R"({"snapshot": "no/such/snap.json"})"));
+  check_rejected(run_ikgraph("test " + quoted(dir / "y.test.json") + " --update-snapshots"),
+                 "snap.json: cannot write the snapshot");
+}
+
+TEST_CASE("ikgraph test: a damaged snapshot file is one line naming it", "[tools][cli]") {
+  // A frame short of its joints, or a joint short of its ten numbers, was read past its end.
+  ikg::test::TempDir dir;
+  ikg::test::write_file(dir / "x.test.json", spec_text("", R"({"snapshot": "snap.json"})"));
+  REQUIRE(run_ikgraph("test " + quoted(dir / "x.test.json") + " --update-snapshots").exit_code == 0);
+  auto good = nlohmann::json::parse(ikg::test::read_file(dir / "snap.json"));
+  const auto damaged = [&](const std::function<void(nlohmann::json&)>& damage) {
+    nlohmann::json j = good;
+    damage(j);
+    ikg::test::write_file(dir / "snap.json", j.dump());
+    return run_ikgraph("test " + quoted(dir / "x.test.json"));
+  };
+  check_rejected(damaged([](auto& j) { j["frames"][3].erase(0); }), "snap.json: frames[3]");
+  check_rejected(damaged([](auto& j) { j["frames"][0][1] = {1, 2}; }), "snap.json: frames[0][1]");
+  check_rejected(damaged([](auto& j) { j["frames"][2][0][4] = "x"; }), "snap.json: frames[2][0]");
+  check_rejected(damaged([](auto& j) { j.erase("frames"); }), "snap.json: frames");
+  check_rejected(damaged([](auto& j) { j.erase("joints"); }), "snap.json: joints");
+  check_rejected(damaged([](auto& j) { j["ikgraph_snapshot"] = 1e39; }), "snap.json: ikgraph_snapshot");
+  check_rejected(damaged([](auto& j) { j = nlohmann::json::array(); }), "snap.json");
+  fs::remove(dir / "snap.json");
+  fs::create_directory(dir / "snap.json");
+  check_rejected(run_ikgraph("test " + quoted(dir / "x.test.json")), "snap.json");
+  // Fewer frames than the bake, well formed: a failed check, as before.
+  const auto fewer = [&] {
+    fs::remove(dir / "snap.json");
+    return damaged([](auto& j) { j["frames"].erase(0); });
+  }();
+  CHECK(fewer.exit_code == 1);
 }

@@ -1,9 +1,15 @@
 #include "cli.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <fstream>
 
 namespace ikg::cli {
 
@@ -25,6 +31,45 @@ Status check_frame_budget(const std::string& file, const Clip& clip, float fps, 
                 "%g s at %g fps is %.4g frames of %d joints, more than a bake holds",
                 static_cast<double>(clip.end), static_cast<double>(fps), frames, joints);
   return Error{file + ": clip \"" + clip.name + "\": " + text};
+}
+
+Status check_fps(const char* option, float fps) {
+  if (fps >= min_fps && fps <= max_fps) return Ok{};
+  char text[160];
+  std::snprintf(text, sizeof text, ": %g is not a frame rate in [%g, %g] (frames per second)",
+                static_cast<double>(fps), static_cast<double>(min_fps),
+                static_cast<double>(max_fps));
+  return Error{option + std::string(text)};
+}
+
+Status write_file_atomically(const std::filesystem::path& path, std::string_view bytes,
+                             std::string_view what) {
+  namespace fs = std::filesystem;
+  // Hidden and unique to this process, so that it clashes with no user file and no other writer.
+  static std::atomic<unsigned> counter{0};
+  std::string name(1, '.');
+  name.append(path.filename().string());
+  name.append(".tmp-");
+  name.append(std::to_string(::getpid()));
+  name.push_back('-');
+  name.append(std::to_string(counter++));
+  const fs::path temp = path.parent_path() / name;
+  const auto failed = [&](const std::string& why) -> Status {
+    std::error_code ec;
+    fs::remove(temp, ec);
+    return Error{path.string() + ": cannot write " + std::string(what) + " (" + why + ")"};
+  };
+  {
+    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+    if (!out) return failed(std::strerror(errno));
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.close();
+    if (!out) return failed("write failed");
+  }
+  std::error_code ec;
+  fs::rename(temp, path, ec);
+  if (ec) return failed(ec.message());
+  return Ok{};
 }
 
 Result<std::vector<float>> parse_times(const std::string& text) {

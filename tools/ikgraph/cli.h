@@ -2,8 +2,10 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "ikg/runtime/clip.h"
@@ -38,6 +40,24 @@ void add_test_command(CLI::App& app, Run& run);
 // 2^26 joint transforms, 2.7 GB): a damaged key time or a mistyped rate, not a request. Checked
 // before frame_times(), which would itself allocate them.
 Status check_frame_budget(const std::string& file, const Clip& clip, float fps, int joints);
+
+// The frame rates a user may ask for (--fps, a graph test's "fps"), in frames per second. Below 1
+// a clip of a few seconds bakes to little more than its end frames (1e-30 gave two); above 1000
+// the frames outnumber any clip's keys many times over: both are typos, not requests.
+inline constexpr float min_fps = 1.0f;
+inline constexpr float max_fps = 1000.0f;
+
+// Refuses a frame rate outside [min_fps, max_fps] (NaN too) with one line naming `option`
+// ("--fps", or "spec.json: fps"). Only for a rate the user gave: 0 is refused like any other, so
+// a command whose default is "the clip's key rate" checks only when the option was given
+// (CLI::Option::count()), and never takes a bad value as that default.
+Status check_fps(const char* option, float fps);
+
+// Writes `bytes` to a temporary file beside `path` and renames it into place, so that a crash or a
+// full disk leaves the previous file (or none), never a torn one. The error names `path` and
+// `what` ("the snapshot", "the report").
+Status write_file_atomically(const std::filesystem::path& path, std::string_view bytes,
+                             std::string_view what);
 
 // Parses "0,0.5,1" into times; rejects empty items and non-finite values.
 Result<std::vector<float>> parse_times(const std::string& text);

@@ -15,17 +15,18 @@ struct ResampleOptions {
   std::string output;
   std::string skin;
   std::string clip;
-  float fps = 0.0f;
+  float fps = 0.0f;  // 0: not given, each clip's key rate
+  bool fps_given = false;
 };
 
 int run_resample(const ResampleOptions& o) {
+  if (o.fps_given)
+    if (Status s = check_fps("--fps", o.fps); !s) return fail(s.error());
   auto loaded = load_gltf(o.file);
   if (!loaded) return fail(loaded.error());
   const GltfDocument& doc = *loaded;
   print_warnings(doc.warnings);
   if (doc.skeletons.empty()) return fail(Error{o.file + ": no skins and no animated nodes"});
-  if (!(o.fps >= 0.0f && o.fps <= 1000.0f))  // NaN too: never a silent default
-    return fail(Error{"--fps: " + std::to_string(o.fps) + " is outside (0, 1000]"});
 
   int skeleton_index = 0;
   if (!o.skin.empty()) {
@@ -85,8 +86,12 @@ void add_resample_command(CLI::App& app, Run& run) {
       ->required();
   cmd->add_option("--skin", options->skin, "Skeleton by skin name or index (default: 0)");
   cmd->add_option("--clip", options->clip, "Only this clip (default: all)");
-  cmd->add_option("--fps", options->fps, "Key rate (default: each clip's own key rate)");
-  cmd->callback([&run, options] { run = [options] { return run_resample(*options); }; });
+  CLI::Option* fps = cmd->add_option("--fps", options->fps,
+                                      "Key rate, 1 to 1000 (default: each clip's own key rate)");
+  cmd->callback([&run, options, fps] {
+    options->fps_given = fps->count() > 0;
+    run = [options] { return run_resample(*options); };
+  });
 }
 
 }  // namespace ikg::cli

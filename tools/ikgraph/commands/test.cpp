@@ -63,6 +63,44 @@ Result<fs::path> resolve_path(const std::string& spec, const std::string& field,
   return p;
 }
 
+// A JSON value as the user wrote it, cut short for messages.
+std::string shown(const json& v) {
+  const std::string text = v.dump();
+  return text.size() <= 40 ? text : text.substr(0, 37) + "...";
+}
+
+// A spec's number that becomes a float: 1e39 is a finite double but would be an infinite float,
+// which is not what was written.
+Result<float> read_float(const json& v, const std::string& where) {
+  if (!v.is_number()) return Error{where + ": expected a number, got " + shown(v)};
+  const double d = v.get<double>();
+  if (!(std::abs(d) <= static_cast<double>(std::numeric_limits<float>::max())))
+    return Error{where + ": " + shown(v) + " is out of float range (magnitude at most 3.4e38)"};
+  return static_cast<float>(d);
+}
+
+Result<Vec3> read_vec3(const json& v, const std::string& where) {
+  if (!v.is_array() || v.size() != 3) return Error{where + ": expected [x, y, z], got " + shown(v)};
+  Vec3 out;
+  for (int i = 0; i < 3; ++i) {
+    auto c = read_float(v[i], where + "[" + std::to_string(i) + "]");
+    if (!c) return c.error();
+    out[i] = *c;
+  }
+  return out;
+}
+
+// A tolerance or bound that is a distance: a number, not negative (a negative one failed every
+// check, or silently turned max_step off). `fallback` when the key is absent.
+Result<double> read_distance(const json& x, const char* key, double fallback,
+                             const std::string& where) {
+  if (!x.contains(key)) return fallback;
+  const json& v = x[key];
+  if (!v.is_number() || !(v.get<double>() >= 0.0))
+    return Error{where + "." + key + ": " + shown(v) + " is not a distance (a number >= 0)"};
+  return v.get<double>();
+}
+
 std::string fmt(double v) {
   char buffer[32];
   std::snprintf(buffer, sizeof buffer, "%.3g", v);
@@ -94,6 +132,38 @@ json snapshot_json(const Skeleton& skeleton, const BakedClip& clip) {
           {"joints", skeleton.names},
           {"times", clip.times},
           {"frames", std::move(frames)}};
+}
+
+// A snapshot file as snapshot_json() writes it, checked before any of it is read: a frame or a
+// joint short of its ten numbers was read past its end.
+Status check_snapshot(const json& stored, const std::string& file) {
+  const auto bad = [&](const std::string& element, const std::string& why) -> Status {
+    return Error{file + ": " + element + ": " + why + " (not a snapshot file?)"};
+  };
+  if (!stored.is_object() || !stored.contains("ikgraph_snapshot") ||
+      stored["ikgraph_snapshot"] != 1)
+    return bad("ikgraph_snapshot", "expected 1");
+  if (!stored.contains("joints") || !stored["joints"].is_array() ||
+      !std::all_of(stored["joints"].begin(), stored["joints"].end(),
+                   [](const json& j) { return j.is_string(); }))
+    return bad("joints", "expected an array of joint names");
+  if (!stored.contains("frames") || !stored["frames"].is_array())
+    return bad("frames", "expected an array of frames");
+  const std::size_t joints = stored["joints"].size();
+  const json& frames = stored["frames"];
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const std::string at = "frames[" + std::to_string(f) + "]";
+    if (!frames[f].is_array() || frames[f].size() != joints)
+      return bad(at, "expected " + std::to_string(joints) + " joints");
+    for (std::size_t j = 0; j < joints; ++j) {
+      const json& t = frames[f][j];
+      if (!t.is_array() || t.size() != 10 ||
+          !std::all_of(t.begin(), t.end(), [](const json& v) { return v.is_number(); }))
+        return bad(at + "[" + std::to_string(j) + "]",
+                   "expected 10 numbers (translation, rotation, scale)");
+    }
+  }
+  return Ok{};
 }
 
 // A scratch folder for the round trip, removed on every path out.
@@ -148,7 +218,9 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
   auto string_field = [&](const char* key) -> std::string {
     return s.contains(key) && s[key].is_string() ? s[key].get<std::string>() : std::string();
   };
-  if (!s.is_object() || s.value("ikgraph_test", 0) != 1) {
+  // Compared as JSON, not read as an int: 1e39 converted to int is undefined.
+  if (!s.is_object() || !s.contains("ikgraph_test") || !s["ikgraph_test"].is_number() ||
+      s["ikgraph_test"] != 1) {
     fail(Error{name + ": ikgraph_test: expected 1 (a graph test spec)"});
     return false;
   }
@@ -181,13 +253,13 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
   const Skeleton& skeleton = job.target_skeleton();
   BakeOptions options;
   if (s.contains("fps")) {
-    // The bake's own range: a frame count beyond it is a typo, not a request for billions of
-    // frames.
-    const json& fps = s["fps"];
-    if (!fps.is_number() || !(fps.get<double>() > 0.0 && fps.get<double>() <= 1000.0))
-      return fail(Error{name + ": fps: " + fps.dump() + " is not a frame rate in (0, 1000]"}),
-             false;
-    options.fps = fps.get<float>();
+    // The range --fps takes: beyond it a rate is a typo, not a request for billions of frames
+    // (or for two).
+    const std::string where = name + ": fps";
+    auto fps = read_float(s["fps"], where);
+    if (!fps) return fail(fps.error()), false;
+    if (Status ok = check_fps(where.c_str(), *fps); !ok) return fail(ok.error()), false;
+    options.fps = *fps;
   }
   if (Status fits = check_frame_budget(input->string(), clip,
                                        options.fps > 0.0f ? options.fps : key_rate(clip),
@@ -225,7 +297,9 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
     const std::string where = name + ": expect[" + std::to_string(e) + "]";
     at = where;
     if (!x.is_object()) return fail(Error{where + ": expected an object (an expectation)"}), false;
-    const double tolerance = x.value("tolerance", 1e-5);
+    auto tolerance_read = read_distance(x, "tolerance", 1e-5, where);
+    if (!tolerance_read) return fail(tolerance_read.error()), false;
+    const double tolerance = *tolerance_read;
     if (x.contains("bone")) {
       const std::string bone = x.value("bone", "");
       const int joint = skeleton.find(bone);
@@ -272,7 +346,15 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
                    false;
           f = x["frame"].get<std::size_t>();
         } else if (x.contains("time")) {
+          if (!x["time"].is_number())
+            return fail(Error{where + ".time: " + shown(x["time"]) + " is not a time in seconds"}),
+                   false;
           const double t = x["time"].get<double>();
+          // "The first frame at or after": none after the last frame, as with "frame".
+          if (t > baked.clip.times[frames - 1] + 1e-6)
+            return fail(Error{where + ".time: " + shown(x["time"]) + " s is after the last frame (" +
+                              fmt(baked.clip.times[frames - 1]) + " s)"}),
+                   false;
           while (f + 1 < frames && baked.clip.times[f] + 1e-6 < t) ++f;
         }
         picked.push_back(f);
@@ -283,10 +365,6 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
           return fail(Error{where + ".frame: " + std::to_string(f) + " past the last frame " +
                             std::to_string(frames - 1)}),
                  false;
-      auto read_vec3 = [](const json& v) -> std::optional<Vec3> {
-        if (!v.is_array() || v.size() != 3) return std::nullopt;
-        return Vec3(v[0].get<float>(), v[1].get<float>(), v[2].get<float>());
-      };
       // What the position is checked against: a fixed point, or where a bone of the SOURCE clip
       // is at the same frame plus a model-space offset.
       std::optional<Vec3> fixed;
@@ -295,8 +373,9 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
       if (x.contains("position") && x.contains("follows"))
         return fail(Error{where + ": give position or follows, not both"}), false;
       if (x.contains("position")) {
-        fixed = read_vec3(x["position"]);
-        if (!fixed) return fail(Error{where + ".position: expected [x, y, z]"}), false;
+        auto position = read_vec3(x["position"], where + ".position");
+        if (!position) return fail(position.error()), false;
+        fixed = *position;
       } else if (x.contains("follows")) {
         const json& fo = x["follows"];
         if (!fo.is_object() || !fo.contains("bone") || !fo["bone"].is_string())
@@ -308,8 +387,8 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
                             "\" not in the skeleton"}),
                  false;
         if (fo.contains("offset")) {
-          auto offset = read_vec3(fo["offset"]);
-          if (!offset) return fail(Error{where + ".follows.offset: expected [x, y, z]"}), false;
+          auto offset = read_vec3(fo["offset"], where + ".follows.offset");
+          if (!offset) return fail(offset.error()), false;
           follow_offset = *offset;
         }
       } else if (!x.contains("max_step") && !x.contains("max_step_from_source")) {
@@ -323,8 +402,11 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
       const bool step_from_source = x.contains("max_step_from_source");
       if (x.contains("max_step") && step_from_source)
         return fail(Error{where + ": give max_step or max_step_from_source, not both"}), false;
-      const double max_step =
-          step_from_source ? x["max_step_from_source"].get<double>() : x.value("max_step", -1.0);
+      auto max_step_read = step_from_source
+                               ? read_distance(x, "max_step_from_source", -1.0, where)
+                               : read_distance(x, "max_step", -1.0, where);
+      if (!max_step_read) return fail(max_step_read.error()), false;
+      const double max_step = *max_step_read;  // -1: no continuity check
       const bool checks_position = fixed.has_value() || follow_joint >= 0;
 
       std::vector<Mat4> model(joints), source_model(joints);
@@ -352,7 +434,8 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
         if (checks_position) {
           const Vec3 expected =
               fixed ? *fixed : Vec3(source_model[follow_joint].block<3, 1>(0, 3) + follow_offset);
-          const double error = (actual - expected).norm();
+          // In double: a float norm overflows from 1.8e19 m, well inside float positions.
+          const double error = (actual.cast<double>() - expected.cast<double>()).norm();
           if (error > worst) worst = error, worst_frame = f;
           ok = ok && error <= tolerance;
         }
@@ -385,19 +468,31 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
       }
       report(tally, ok, what);
     } else if (x.contains("snapshot")) {
+      if (!x["snapshot"].is_string())
+        return fail(Error{where + ".snapshot: expected a path, got " + shown(x["snapshot"])}),
+               false;
       auto path = resolve_path(name, where + ".snapshot", x["snapshot"].get<std::string>());
       if (!path) return fail(path.error()), false;
       const json now = snapshot_json(skeleton, baked.clip);
       if (o.update_snapshots) {
-        std::ofstream(*path) << now.dump(1) << "\n";
+        if (Status written = write_file_atomically(*path, now.dump(1) + "\n", "the snapshot");
+            !written)
+          return fail(written.error()), false;
         report(tally, true, where + " snapshot " + path->string() + " rewritten");
         continue;
       }
+      std::error_code ec;
+      if (!fs::exists(*path, ec))
+        return fail(Error{path->string() + ": missing snapshot (run with --update-snapshots)"}),
+               false;
       std::ifstream in(*path);
-      if (!in) return fail(Error{path->string() + ": missing snapshot (run with --update-snapshots)"}), false;
+      // A folder opens as a stream and throws on its first read.
+      if (!in || !fs::is_regular_file(*path, ec))
+        return fail(Error{path->string() + ": cannot read the snapshot"}), false;
       json stored = json::parse(in, nullptr, false);
-      if (stored.is_discarded() || stored.value("ikgraph_snapshot", 0) != 1)
-        return fail(Error{path->string() + ": not a snapshot file"}), false;
+      if (stored.is_discarded()) return fail(Error{path->string() + ": not valid JSON"}), false;
+      if (Status shape = check_snapshot(stored, path->string()); !shape)
+        return fail(shape.error()), false;
       double worst = 0.0;
       bool shape_ok = stored["frames"].size() == frames && stored["joints"] == now["joints"];
       for (std::size_t f = 0; shape_ok && f < frames; ++f)
