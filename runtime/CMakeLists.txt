@@ -12,6 +12,7 @@ add_library(ikg_runtime STATIC
   src/sampling.cpp
   src/skeleton.cpp
   src/transform.cpp
+  src/work_queue.cpp
 )
 add_library(ikg::runtime ALIAS ikg_runtime)
 set_target_properties(ikg_runtime PROPERTIES EXPORT_NAME runtime OUTPUT_NAME ikg_runtime

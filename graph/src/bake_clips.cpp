@@ -2,13 +2,12 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
-#include <condition_variable>
 #include <exception>
 #include <limits>
-#include <mutex>
 #include <optional>
 #include <thread>
+
+#include "ikg/runtime/work_queue.h"
 
 namespace ikg {
 
@@ -27,12 +26,9 @@ Result<std::vector<BakedTask>> bake_clips(std::span<const BakeTask> tasks,
   std::vector<std::exception_ptr> exceptions(count);
 
   std::atomic<std::size_t> frames_done{0};
-  std::atomic<std::size_t> next{0};
+  std::atomic<std::size_t> clips_done{0};
   // The lowest failed task so far: later tasks cannot change the outcome and are skipped.
   std::atomic<std::size_t> first_failure{none};
-  std::mutex mutex;
-  std::condition_variable changed;
-  std::size_t clips_done = 0;  // guarded by mutex
 
   BakeOptions task_options = options;
   if (progress && progress->report) task_options.frames_done = &frames_done;
@@ -62,8 +58,12 @@ Result<std::vector<BakedTask>> bake_clips(std::span<const BakeTask> tasks,
     }
     baked[i] = BakedTask{std::move(graph), std::move(result)};
   };
-  const auto worker = [&] {
-    for (std::size_t i = next++; i < count; i = next++) {
+
+  // Exceptions are kept per task, not left to the queue, so that the lowest task's is rethrown
+  // whatever the thread count.
+  WorkQueue queue;
+  for (std::size_t i = 0; i < count; ++i)
+    queue.push(i, [&, i] {
       if (i < first_failure.load()) {
         try {
           run_task(i);
@@ -72,38 +72,21 @@ Result<std::vector<BakedTask>> bake_clips(std::span<const BakeTask> tasks,
           fail_at(i);
         }
       }
-      {
-        std::lock_guard lock(mutex);
-        ++clips_done;
-      }
-      changed.notify_one();
-    }
+      ++clips_done;
+    });
+  std::size_t shown_clips = none, shown_frames = none;
+  const auto report = [&] {
+    // A snapshot: the last report, made after every clip is done, shows the totals.
+    const std::size_t clips = clips_done.load(), frames = frames_done.load();
+    if (clips == shown_clips && frames == shown_frames) return;
+    progress->report(clips, frames);
+    shown_clips = clips;
+    shown_frames = frames;
   };
-
-  const std::size_t pool_size =
-      std::min<std::size_t>(std::max(threads, 1), std::max<std::size_t>(count, 1));
-  {
-    std::vector<std::jthread> pool;
-    pool.reserve(pool_size);
-    for (std::size_t t = 0; t < pool_size; ++t) pool.emplace_back(worker);
-
-    const auto interval = std::chrono::duration<double>(progress ? progress->interval_seconds : 0.1);
-    std::unique_lock lock(mutex);
-    std::size_t shown_clips = none, shown_frames = none;
-    while (true) {
-      // A snapshot: the last report, made after every clip is done, shows the totals.
-      const std::size_t clips = clips_done, frames = frames_done.load();
-      if (progress && progress->report && (clips != shown_clips || frames != shown_frames)) {
-        lock.unlock();  // workers must not wait on the terminal
-        progress->report(clips, frames);
-        lock.lock();
-        shown_clips = clips;
-        shown_frames = frames;
-      }
-      if (clips == count) break;
-      changed.wait_for(lock, interval);
-    }
-  }  // the pool joins here
+  const int pool_size = static_cast<int>(
+      std::min<std::size_t>(std::max(threads, 1), std::max<std::size_t>(count, 1)));
+  queue.run(pool_size, progress && progress->report ? std::function<void()>(report) : nullptr,
+            progress ? progress->interval_seconds : 0.1);
 
   for (std::size_t i = 0; i < count; ++i) {
     if (exceptions[i]) std::rethrow_exception(exceptions[i]);

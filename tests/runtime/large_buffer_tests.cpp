@@ -1,9 +1,12 @@
+#include <atomic>
 #include <catch2/catch.hpp>
 #include <cstdint>
 #include <fstream>
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "ikg/runtime/large_buffer.h"
 #include "ikg/runtime/transform.h"
@@ -86,3 +89,61 @@ TEST_CASE("large buffers: over-aligned elements keep their alignment", "[runtime
     CHECK(v.back().v[0] == 1.0f);
   }
 }
+
+#if defined(__linux__)
+TEST_CASE("large buffers: a freed mapping serves the next buffer of at least half its size",
+          "[runtime]") {
+  constexpr std::size_t mib = std::size_t{1} << 20;
+  release_large_buffer_cache();
+  REQUIRE(cached_large_buffer_bytes() == 0);
+  const void* first = nullptr;
+  {
+    LargeVector<char> a(5 * mib);  // a 6 MiB mapping
+    first = a.data();
+  }
+  CHECK(cached_large_buffer_bytes() == 6 * mib);
+  {
+    LargeVector<char> b(3 * mib + mib / 2);  // needs 4 MiB: the kept 6 MiB serves it
+    CHECK(b.data() == first);
+    CHECK(cached_large_buffer_bytes() == 0);
+    b.assign(b.size(), 'x');  // all of it is usable
+    LargeVector<char> c(mib + mib / 2);  // needs 2 MiB: nothing kept, a mapping of its own
+    CHECK(c.data() != first);
+  }
+  CHECK(cached_large_buffer_bytes() == 8 * mib);  // b's 6 and c's 2
+  {
+    LargeVector<char> d(mib + mib / 2);  // 2 MiB: the 6 MiB would waste more than half
+    CHECK(d.data() != first);
+  }
+  release_large_buffer_cache();
+  CHECK(cached_large_buffer_bytes() == 0);
+}
+
+TEST_CASE("large buffers: at most the cache limit is kept, also when threads free at once",
+          "[runtime]") {
+  constexpr std::size_t mib = std::size_t{1} << 20;
+  release_large_buffer_cache();
+  std::vector<LargeVector<char>> many;
+  for (int i = 0; i < 40; ++i) many.emplace_back(3 * mib);  // 40 mappings of 4 MiB
+  many.clear();
+  CHECK(cached_large_buffer_bytes() == large_buffer_cache_limit);
+
+  // Two threads taking and freeing kept and new mappings: every buffer's bytes stay its own.
+  std::atomic<int> corrupt{0};
+  const auto churn = [&](int seed) {
+    std::mt19937 rng(seed);
+    for (int round = 0; round < 60; ++round) {
+      LargeVector<std::uint32_t> v((1 + rng() % 6) * mib / 4);
+      const std::uint32_t tag = rng();
+      for (auto& x : v) x = tag;
+      for (const auto x : v) corrupt += x != tag;
+    }
+  };
+  std::thread a(churn, 1), b(churn, 2);
+  a.join();
+  b.join();
+  CHECK(corrupt.load() == 0);
+  CHECK(cached_large_buffer_bytes() <= large_buffer_cache_limit);
+  release_large_buffer_cache();
+}
+#endif

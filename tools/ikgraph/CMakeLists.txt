@@ -13,6 +13,7 @@ add_executable(ikgraph
   commands/graph.cpp
   commands/bake.cpp
   commands/test.cpp
+  bake_inputs.cpp
   graph_job.cpp
   progress.cpp
   reduce.cpp

@@ -8,31 +8,37 @@
 
 namespace ikg::cli {
 
-std::string progress_line(std::size_t clips_done, std::size_t clips, std::size_t frames_done,
-                          std::size_t frames, int width) {
-  // Frames measure the work better than clips, which can differ a hundredfold in length.
-  frames_done = std::min(frames_done, frames);
+std::string progress_line(const ProgressCounts& c, int width) {
   std::string counts = " ";  // appended piece by piece: GCC 12 misreads `" " + to_string()`
-  counts += std::to_string(clips_done);
+  if (c.inputs > 1) {
+    counts += std::to_string(c.inputs_done);
+    counts += "/";
+    counts += std::to_string(c.inputs);
+    counts += " inputs, ";
+  }
+  counts += std::to_string(c.clips_done);
   counts += "/";
-  counts += std::to_string(clips);
+  counts += std::to_string(c.clips);
   counts += " clips, ";
-  counts += std::to_string(frames_done);
+  counts += std::to_string(std::min(c.frames_done, c.frames));
   counts += "/";
-  counts += std::to_string(frames);
+  counts += std::to_string(c.frames);
   counts += " frames";
+  // Frames measure the work better than clips, which can differ a hundredfold in length; until
+  // every input is loaded their total is not known, and finished inputs measure it instead.
+  double done = 1.0;
+  if (c.inputs > 1 && c.inputs_done < c.inputs) done = static_cast<double>(c.inputs_done) / c.inputs;
+  else if (c.frames > 0) done = static_cast<double>(std::min(c.frames_done, c.frames)) / c.frames;
   const std::string label = "baking ";
   // One column spare: writing the last column makes some terminals wrap.
   const int room = width - 1 - static_cast<int>(label.size() + counts.size()) - 2;
   if (room < 10) return (label + counts.substr(1)).substr(0, std::max(width - 1, 0));
   const int bar = std::min(room, 40);
-  const int filled =
-      frames == 0 ? bar : static_cast<int>(static_cast<double>(frames_done) / frames * bar);
+  const int filled = static_cast<int>(done * bar);
   return label + "[" + std::string(filled, '#') + std::string(bar - filled, '.') + "]" + counts;
 }
 
-ProgressBar::ProgressBar(std::size_t clips, std::size_t frames)
-    : clips_(clips), frames_(frames), enabled_(isatty(STDERR_FILENO) == 1) {
+ProgressBar::ProgressBar() : enabled_(isatty(STDERR_FILENO) == 1) {
   if (!enabled_) return;
   winsize size{};
   if (ioctl(STDERR_FILENO, TIOCGWINSZ, &size) == 0 && size.ws_col > 0) width_ = size.ws_col;
@@ -40,11 +46,11 @@ ProgressBar::ProgressBar(std::size_t clips, std::size_t frames)
 
 ProgressBar::~ProgressBar() { clear(); }
 
-void ProgressBar::update(std::size_t clips_done, std::size_t frames_done) {
+void ProgressBar::update(const ProgressCounts& counts) {
   if (!enabled_) return;
   // \r and erase-to-end-of-line: the bar redraws in place.
   std::fprintf(stderr, "\r%s\033[K",
-               progress_line(clips_done, clips_, frames_done, frames_, width_).c_str());
+               progress_line(counts, width_).c_str());
   std::fflush(stderr);
   drawn_ = true;
 }

@@ -17,6 +17,17 @@ inline constexpr std::size_t large_buffer_threshold = std::size_t{1} << 20;
 // other buffer is plain operator new, as where huge pages are not supported.
 bool large_buffer_mapped(std::size_t bytes);
 
+// Freed mappings are kept, up to this many bytes, for the next large buffers: a bake frees one
+// input's frames as it writes them and allocates the next input's, and a kept mapping is already
+// faulted in and needs no mmap (whose lock also stalls the other threads' page faults). A kept
+// mapping serves a buffer of at least half its size.
+inline constexpr std::size_t large_buffer_cache_limit = std::size_t{64} << 20;
+
+// The bytes of freed mappings kept for reuse now (at most large_buffer_cache_limit).
+std::size_t cached_large_buffer_bytes();
+// Unmaps every kept mapping (a long-lived process done with its bakes).
+void release_large_buffer_cache();
+
 // Raw storage for LargeBufferAllocator: at least `alignment`-aligned, throws std::bad_alloc like
 // operator new when there is no memory. Where the kernel declines huge pages the mapping is kept
 // with ordinary pages.
