@@ -29,12 +29,12 @@ class FootContactsNode final : public Node {
                  .doc = "plant weight: 0 in the swing, easing to 1 over blend_time"},
                 {.name = "planted",
                  .type = PinType::vec3,
-                 .units = "m",
+                 .units = model_length_units,
                  .doc = "the planted position of the current or nearest contact, component space, "
                         "moving with the ground frame of an in-place clip"},
                 {.name = "ground_velocity",
                  .type = PinType::vec3,
-                 .units = "m/s",
+                 .units = model_speed_units,
                  .doc = "the ground frame's velocity (zero for root motion)"},
             },
         .params = concat(

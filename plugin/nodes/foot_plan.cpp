@@ -6,6 +6,7 @@
 
 #include "ikg/runtime/forward_kinematics.h"
 #include "ikg/runtime/sampling.h"
+#include "node_util.h"
 
 namespace ikg::ik::nodes {
 namespace {
@@ -178,6 +179,8 @@ Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span
         for (int s = 0; s <= steps; ++s)
           sum += ground_point(c.start + length * static_cast<float>(s) / static_cast<float>(steps));
         c.ground_position = sum / static_cast<float>(steps + 1);
+        c.arrival_offset = c.ground_position - ground_point(c.start);
+        c.departure_offset = c.ground_position - ground_point(c.start + length);
       }
       // Ease windows: the blend time, at most half the gap to the neighbouring contacts.
       const bool has_prev = looping ? list.size() > 1 : i > 0;
@@ -295,6 +298,13 @@ float rise_from(const FootPlan& plan, int foot, const FootAtTime& at) {
 
 float rise_to(const FootPlan& plan, int foot, const FootAtTime& at) {
   return at.next < 0 ? 0.0f : plan.contacts[idx(foot)][idx(at.next)].rise;
+}
+
+Vec3 swing_offset(const FootPlan& plan, int foot, const FootAtTime& at) {
+  const auto& list = plan.contacts[idx(foot)];
+  const Vec3 from = at.previous < 0 ? Vec3(Vec3::Zero()) : list[idx(at.previous)].departure_offset;
+  const Vec3 to = at.next < 0 ? Vec3(Vec3::Zero()) : list[idx(at.next)].arrival_offset;
+  return from + (to - from) * at.swing;
 }
 
 void plan_terrain_rise(FootPlan& plan, const Skeleton& skeleton, const Clip& clip,
@@ -432,7 +442,7 @@ std::vector<PinDesc> plan_params() {
        .default_value = 0.04f,
        .min = 1e-4f,
        .max = 10.0f,
-       .units = "m",
+       .units = model_length_units,
        .doc = "a foot is planted when its contact point is at most this above its lowest height "
               "in the clip..."},
       {.name = "max_speed",
@@ -440,7 +450,7 @@ std::vector<PinDesc> plan_params() {
        .default_value = 0.35f,
        .min = 1e-4f,
        .max = 100.0f,
-       .units = "m/s",
+       .units = model_speed_units,
        .doc = "...and moves at most this fast horizontally in the ground frame"},
       {.name = "hysteresis",
        .type = PinType::float_,
@@ -484,13 +494,13 @@ std::vector<PinDesc> plan_params() {
       {.name = "ground_velocity",
        .type = PinType::vec3,
        .default_value = Vec3(Vec3::Zero()),
-       .units = "m/s",
+       .units = model_speed_units,
        .doc = "with ground_motion given: how the ground moves under an in-place clip, component "
               "space (the stance feet's velocity; backwards for a forward walk)"},
       {.name = "source_ground",
        .type = PinType::float_,
        .default_value = 0.0f,
-       .units = "m",
+       .units = model_length_units,
        .doc = "height of the flat ground the source clip walks on"},
   };
 }

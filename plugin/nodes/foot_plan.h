@@ -54,6 +54,12 @@ struct PlannedContact {
   // How far plan_terrain_rise moved the planted position along the foot so that the sole rests
   // on one tread (max_tread_shift); 0 when it did not.
   float tread_shift = 0.0f;
+  // The planted position less the source's contact point where the contact starts (arrival) and
+  // where it ends (departure), ground frame: zero with plant_at start. The swings carry these
+  // (swing_offset), so that the ease windows bridge only what they bridge at start, and the
+  // difference between the mean and where the source foot lands is spread over the whole swing.
+  Vec3 arrival_offset = Vec3::Zero();
+  Vec3 departure_offset = Vec3::Zero();
 };
 
 struct FootPlan {
@@ -96,6 +102,10 @@ Vec3 swing_to(const FootPlan& plan, int foot, const FootAtTime& at);
 // The planned rises of those two contacts (0 at the clip's ends), which the swing eases between.
 float rise_from(const FootPlan& plan, int foot, const FootAtTime& at);
 float rise_to(const FootPlan& plan, int foot, const FootAtTime& at);
+// How far the foot's swing at `at` is moved off the source, ground frame: from the previous
+// contact's departure_offset to the next one's arrival_offset, eased by the swing's quintic (zero
+// at the clip's ends). Inside a contact it is that contact's departure_offset.
+Vec3 swing_offset(const FootPlan& plan, int foot, const FootAtTime& at);
 
 // Analyses the clip (bound to the skeleton) at its key rate: contacts from detect_foot_contacts
 // or the given ones (a foot with given contacts is not detected), the ground velocity, and the

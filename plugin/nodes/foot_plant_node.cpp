@@ -69,7 +69,7 @@ std::vector<PinDesc> foot_outputs() {
                    .doc = "its plant weight: 0 in the swing, easing to 1 over blend_time"});
     out.push_back({.name = "target_" + n,
                    .type = PinType::vec3,
-                   .units = "m",
+                   .units = model_length_units,
                    .doc = "where its ankle goes, component space (for FullBodyIK's target_k)"});
     out.push_back({.name = "normal_" + n,
                    .type = PinType::vec3,
@@ -106,16 +106,16 @@ class FootPlantNode final : public SkeletalControl {
                    .doc = "how many feet are planted (weight 1) this frame"},
                   {.name = "pelvis_offset",
                    .type = PinType::float_,
-                   .units = "m",
+                   .units = model_length_units,
                    .doc = "how far the pelvis moved up (+) or down (-) this frame"},
                   {.name = "ground_velocity",
                    .type = PinType::vec3,
-                   .units = "m/s",
+                   .units = model_speed_units,
                    .doc = "the source's ground-frame velocity: zero for root motion, the stance "
                           "feet's sliding velocity for an in-place clip"},
                   {.name = "output_velocity",
                    .type = PinType::vec3,
-                   .units = "m/s",
+                   .units = model_speed_units,
                    .doc = "the output's ground-frame velocity: ground_velocity in place, zero "
                           "once converted to root motion"},
               })),
@@ -225,7 +225,7 @@ class FootPlantNode final : public SkeletalControl {
                        .default_value = 0.025f,
                        .min = 0.0f,
                        .max = 1.0f,
-                       .units = "m",
+                       .units = model_length_units,
                        .doc = "on a heightfield, a planted foot whose sole lies over two treads "
                               "moves along itself by at most this, forwards or backwards, to rest "
                               "on one tread at the source's height above it, instead of rising "
@@ -289,6 +289,7 @@ class FootPlantNode final : public SkeletalControl {
     soften_ = ctx.param<PinType::float_>("soften");
     const FootPlanSettings settings = compile_plan_settings(ctx);
     source_ground_ = settings.source_ground;
+    carry_offsets_ = settings.plant_at == PlantAt::mean;
 
     auto ground = compile_ground(ctx, "ground_");
     if (ground) ground_ = *ground;
@@ -507,6 +508,16 @@ class FootPlantNode final : public SkeletalControl {
         lift = la + (lb - la) * at.swing;
       }
       Vec3 target = source + up * lift;
+      if (carry_offsets_) {
+        // plant_at mean: the swing moves off the source by what the plants at its ends move it
+        // (swing_offset), so the ease toward the plant bridges only the source's own slide, as at
+        // start. Eased over the whole swing rather than over blend_time, where it popped the
+        // landing knee (CesiumMan: 1.19x the source's). Vertically only with hold_height:
+        // otherwise a plant keeps the source's height.
+        Vec3 offset = swing_offset(plan_, static_cast<int>(k), at);
+        if (!hold_height_) offset.y() = 0.0f;
+        target += offset;
+      }
       Vec3 normal = ground_.normal_at(target.x() - drift.x(), target.z() - drift.z());
       if (at.contact >= 0) {
         const PlannedContact& c = contacts[static_cast<std::size_t>(at.contact)];
@@ -786,6 +797,7 @@ class FootPlantNode final : public SkeletalControl {
   float max_pelvis_drop_ = 0.5f;
   bool shift_pelvis_ = false;
   bool hold_height_ = false;
+  bool carry_offsets_ = false;  // plant_at mean: swings carry the plants' offsets off the source
   float max_tread_shift_ = 0.025f;
   float soften_ = 1.0f;
   float source_ground_ = 0.0f;

@@ -2,6 +2,7 @@
 // above it — over a plane or an OpenEXR heightfield bound at compile (ground_params.h).
 #include "ground_params.h"
 #include "ikg/ik/nodes.h"
+#include "node_util.h"
 
 namespace ikg::ik::nodes {
 namespace {
@@ -16,22 +17,22 @@ class GroundNode final : public Node {
         .inputs = {{.name = "point",
                     .type = PinType::vec3,
                     .default_value = Vec3(Vec3::Zero()),
-                    .units = "m",
+                    .units = model_length_units,
                     .doc = "component space (the space the ground is given in)"}},
         .outputs = {{.name = "height",
                      .type = PinType::float_,
-                     .units = "m",
+                     .units = model_length_units,
                      .doc = "the ground's height straight below (or above) the point"},
                     {.name = "normal",
                      .type = PinType::vec3,
                      .doc = "the ground's unit upward normal there"},
                     {.name = "projected",
                      .type = PinType::vec3,
-                     .units = "m",
+                     .units = model_length_units,
                      .doc = "the point moved vertically onto the ground"},
                     {.name = "above",
                      .type = PinType::float_,
-                     .units = "m",
+                     .units = model_length_units,
                      .doc = "the point's height above the ground (negative: below it)"}},
         .params = ground_params(),
     };

@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "ikg/runtime/exr.h"
+#include "node_util.h"
 
 namespace ikg::ik::nodes {
 namespace {
@@ -43,7 +44,7 @@ std::vector<PinDesc> ground_params(std::string_view prefix) {
       {.name = named(prefix, "height"),
        .type = PinType::float_,
        .default_value = 0.0f,
-       .units = "m",
+       .units = model_length_units,
        .doc = "plane: the points p with dot(normal, p) = height (normal normalised)"},
       {.name = named(prefix, "normal"),
        .type = PinType::vec3,
@@ -53,17 +54,18 @@ std::vector<PinDesc> ground_params(std::string_view prefix) {
        .type = PinType::string,
        .default_value = std::string(),
        .doc = "heightfield: an .exr file (one float channel), relative to the graph file's folder"},
-      placement(prefix, "origin_x", -std::numeric_limits<float>::infinity(), "m",
+      placement(prefix, "origin_x", -std::numeric_limits<float>::infinity(), model_length_units,
                 "heightfield: x of texel (0, 0)'s centre; overrides the file's attribute"),
-      placement(prefix, "origin_z", -std::numeric_limits<float>::infinity(), "m",
+      placement(prefix, "origin_z", -std::numeric_limits<float>::infinity(), model_length_units,
                 "heightfield: z of texel (0, 0)'s centre; overrides the file's attribute"),
-      placement(prefix, "size_x", min_size, "m",
+      placement(prefix, "size_x", min_size, model_length_units,
                 "heightfield: x from the first to the last texel centre; overrides the file's"),
-      placement(prefix, "size_z", min_size, "m",
+      placement(prefix, "size_z", min_size, model_length_units,
                 "heightfield: z from the first to the last texel centre; overrides the file's"),
-      placement(prefix, "height_scale", -std::numeric_limits<float>::infinity(), "m",
-                "heightfield: metres per texel unit; overrides the file's attribute"),
-      placement(prefix, "height_offset", -std::numeric_limits<float>::infinity(), "m",
+      placement(prefix, "height_scale", -std::numeric_limits<float>::infinity(), model_length_units,
+                "heightfield: model units per texel unit; overrides the file's attribute"),
+      placement(prefix, "height_offset", -std::numeric_limits<float>::infinity(),
+                model_length_units,
                 "heightfield: the height of a texel holding 0; overrides the file's attribute"),
   };
   // Defaults inside their own ranges (the descriptor rules); the palette shows them.

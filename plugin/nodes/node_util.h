@@ -10,6 +10,12 @@
 
 namespace ikg::ik::nodes {
 
+// Units of the lengths and speeds a node reads and writes in the skeleton's model space. Nothing
+// rescales them, so they are metres only where the rig is modelled in metres, as glTF asks: the
+// Fox sample is in centimetres, and its graph gives its thresholds in cm.
+inline constexpr const char* model_length_units = "model units (m)";
+inline constexpr const char* model_speed_units = "model units/s (m/s)";
+
 // a followed by b: descriptors built from shared pin lists.
 template <class T>
 std::vector<T> concat(std::vector<T> a, const std::vector<T>& b) {

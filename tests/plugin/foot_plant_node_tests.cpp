@@ -172,6 +172,50 @@ BakeResult bake_graph(const CompiledGraphPtr& g, const Walker& w = walker()) {
   return bake(g, w.clips[0], o);
 }
 
+// A heightfield for the walker's path: one texel across (constant along x), `rows` rows along z
+// from -0.5 to 1.5 m, flat at 0 until the caller raises them.
+Heightfield terrain_rows(int rows) {
+  Heightfield field;
+  field.width = 1;
+  field.height = rows;
+  field.origin = Vec2(0.0f, -0.5f);
+  field.size = Vec2(0.0f, 2.0f);
+  field.heights.assign(static_cast<std::size_t>(rows), 0.0f);
+  return field;
+}
+
+// The walker planted on `field` (written to `file` for the graph to read), with the default
+// max_tread_shift or with it off: the bake, its planted heights per contact, the deepest ankle or
+// toe over all frames, and its metrics against `source`.
+struct TerrainBake {
+  BakeResult out;
+  std::vector<FootContact> contacts;
+  std::vector<PlantedHeight> heights;
+  float deepest = 0.0f;
+  MotionMetrics metrics;
+};
+
+TerrainBake bake_on_terrain(const Heightfield& field, const std::filesystem::path& file,
+                            bool shift_off, const BakeResult& source) {
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  REQUIRE(write_heightfield(file, field));
+  auto ground = Ground::heightfield(field);
+  REQUIRE(ground);
+  const CompiledGraphPtr g = test::compile_ok(
+      graph_text("", R"("ground": "heightfield", "ground_heightfield": ")" + file.string() + "\"" +
+                         (shift_off ? R"(, "max_tread_shift": 0)" : "")),
+      s, w.clips, ik_registry());
+  TerrainBake t;
+  t.out = bake_graph(g);
+  t.contacts = planted_runs(t.out, g);
+  REQUIRE(t.contacts.size() >= 2);
+  t.heights = planted_heights(t.out, source, g, s, *ground);
+  t.deepest = deepest_foot_point(s, t.out.clip, *ground);
+  t.metrics = metrics(s, t.out.clip, &source.clip, t.contacts, Vec3::Zero());
+  return t;
+}
+
 }  // namespace
 
 TEST_CASE("FootPlant: the walker's sliding feet stay planted, nothing else changes",
@@ -386,9 +430,11 @@ TEST_CASE("FootPlant: bad feet, contacts and bones are one line each", "[plugin]
 
 namespace ikg {
 
+// Also with plant_at mean: before its swings carried the plants' offsets, the ease toward the
+// contact's mean popped CesiumMan's knee (1.19x the source's; 0.99x now).
 TEST_CASE(
     "FootPlant: CesiumMan and the Fox walk in place: skate falls by 90% in both output modes, no "
-    "new pops",
+    "new pops, plant_at start or mean",
     "[plugin][foot_plant]") {
   struct Case {
     std::string file, graph, clip;
@@ -404,11 +450,18 @@ TEST_CASE(
     std::vector<Clip> clips;
     for (const Clip& clip : doc->clips) clips.push_back(bind(clip, s));
     const int main = c.clip.empty() ? 0 : *doc->find_clip(c.clip);
-    for (const char* mode : {"", "_root_motion"}) {
+    for (const auto& [mode, plant_at] :
+         {std::pair{"", "start"}, std::pair{"_root_motion", "start"}, std::pair{"", "mean"},
+          std::pair{"_root_motion", "mean"}}) {
       const std::string path =
           std::string(IKG_SOURCE_DIR) + "/samples/graphs/" + c.graph + mode + ".json";
-      INFO(path);
-      auto file = load_graph(path);
+      INFO(path << ", plant_at " << plant_at);
+      std::string text = test::read_file(path);
+      const std::string node_type = R"("type": "FootPlant",)";
+      REQUIRE(text.find(node_type) != std::string::npos);
+      text.insert(text.find(node_type) + node_type.size(),
+                  std::string(R"( "plant_at": ")") + plant_at + R"(",)");
+      auto file = parse_graph(text, path);
       REQUIRE(file);
       auto g = compile(*file, CompileTarget{&s, clips, main}, ik_registry());
       INFO((g ? std::string() : g.error().message));
@@ -595,7 +648,6 @@ TEST_CASE(
     "[plugin][foot_plant]") {
   const Walker& w = walker();
   const Skeleton& s = w.skeleton;
-  const int joints = s.joint_count();
   const BakeResult src =
       bake_graph(test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry()));
   // Pops are bounded against the same planting on flat ground (the terrain must add none) and
@@ -616,13 +668,8 @@ TEST_CASE(
   int raised_contacts = 0;
   int raised_without_shift = 0;
   for (int trial = 0; trial < 8; ++trial) {
-    // One texel across (constant along x), 1 cm along z from -0.5 to 1.5 m.
-    Heightfield field;
-    field.width = 1;
-    field.height = 201;
-    field.origin = Vec2(0.0f, -0.5f);
-    field.size = Vec2(0.0f, 2.0f);
-    field.heights.assign(static_cast<std::size_t>(field.height), 0.0f);
+    // 1 cm rows.
+    Heightfield field = terrain_rows(201);
     const int risers = riser_count(rng);
     std::string layout;
     for (int r = 0; r < risers; ++r) {
@@ -634,53 +681,27 @@ TEST_CASE(
     }
     INFO("trial " << trial << ": steps" << layout);
     const std::filesystem::path file = dir / ("steps_" + std::to_string(trial) + ".exr");
-    REQUIRE(write_heightfield(file, field));
-    auto ground = Ground::heightfield(field);
-    REQUIRE(ground);
     // With the default max_tread_shift, and with it off (contacts only rise).
     for (const bool shift_off : {false, true}) {
       INFO((shift_off ? "max_tread_shift 0" : "max_tread_shift default"));
-      const CompiledGraphPtr g = test::compile_ok(
-          graph_text("", R"("ground": "heightfield", "ground_heightfield": ")" + file.string() +
-                             "\"" + (shift_off ? R"(, "max_tread_shift": 0)" : "")),
-          s, w.clips, ik_registry());
-      const BakeResult out = bake_graph(g);
-      const std::vector<FootContact> contacts = planted_runs(out, g);
-      REQUIRE(contacts.size() >= 2);
-      std::vector<Mat4> a(static_cast<std::size_t>(joints)), b(static_cast<std::size_t>(joints));
-      // Every frame: no ankle or toe below the terrain.
-      const float deepest = deepest_foot_point(s, out.clip, *ground);
-      CHECK(deepest >= -1e-3f);
-      for (const FootContact& c : contacts) {
-        const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
-        const int toe = s.find(c.foot == 0 ? "toe_l" : "toe_r");
-        float low_rise = 1e9f, high_rise = -1e9f, clearance = 1e9f;
-        for (int f = c.first; f <= c.last; ++f) {
-          model_at(s, out.clip, f, a);
-          model_at(s, src.clip, f, b);
-          const float ankle_above = ground->height_above(test::position(a[ankle]));
-          const float rise = ankle_above - test::position(b[ankle]).y();
-          low_rise = std::min(low_rise, rise);
-          high_rise = std::max(high_rise, rise);
-          clearance =
-              std::min({clearance, ankle_above, ground->height_above(test::position(a[toe]))});
-        }
-        INFO("contact of foot " << c.foot << " frames " << c.first << ".." << c.last << ": rise "
-                                << low_rise << ".." << high_rise << " m, least clearance "
-                                << clearance << " m");
-        CHECK(low_rise >= -1e-3f);
-        CHECK(high_rise - low_rise <= 1e-3f);
-        if (high_rise > 1e-3f) CHECK(clearance <= 1e-3f);
-        (shift_off ? raised_without_shift : raised_contacts) += high_rise > 1e-3f ? 1 : 0;
+      const TerrainBake t = bake_on_terrain(field, file, shift_off, src);
+      CHECK(t.deepest >= -1e-3f);  // every frame: no ankle or toe below the terrain
+      for (const PlantedHeight& h : t.heights) {
+        INFO("contact of foot " << h.contact.foot << " frames " << h.contact.first << ".."
+                                << h.contact.last << ": rise " << h.low_rise << ".." << h.high_rise
+                                << " m, least clearance " << h.clearance << " m");
+        CHECK(h.low_rise >= -1e-3f);
+        CHECK(h.high_rise - h.low_rise <= 1e-3f);
+        if (h.high_rise > 1e-3f) CHECK(h.clearance <= 1e-3f);
+        (shift_off ? raised_without_shift : raised_contacts) += h.high_rise > 1e-3f ? 1 : 0;
       }
-      const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero());
       INFO("peak angular acceleration: source "
            << source_peak << ", planted on flat ground " << flat_peak << ", planted "
-           << after.peak_angular_acceleration << " rad/s2 ("
-           << s.names[after.peak_acceleration_joint] << ", frame " << after.peak_acceleration_frame
-           << ")");
-      CHECK(after.peak_angular_acceleration <= 1.1f * flat_peak);
-      CHECK(after.peak_angular_acceleration <= 1.1f * source_peak);
+           << t.metrics.peak_angular_acceleration << " rad/s2 ("
+           << s.names[t.metrics.peak_acceleration_joint] << ", frame "
+           << t.metrics.peak_acceleration_frame << ")");
+      CHECK(t.metrics.peak_angular_acceleration <= 1.1f * flat_peak);
+      CHECK(t.metrics.peak_angular_acceleration <= 1.1f * source_peak);
     }
   }
   INFO("raised contacts: " << raised_contacts << " with the tread shift, " << raised_without_shift
@@ -945,8 +966,7 @@ float over_extension(const BakeResult& r, const BakeResult& source, const Skelet
 // seed): the pelvis height's largest second difference stays within 3 mm of the source's (the
 // per-frame drop: 8-27 mm over it), no leg extends beyond max_extension (or the source's own
 // extension) at any frame, feet stay planted, and pops stay within 1.1x the source's. (plant_at
-// mean is left out: its planted position lies away from where the source foot arrives, and the
-// ease toward it pops on its own, 1.5x with the plan, 1.7x without.)
+// mean has its own test below.)
 TEST_CASE(
     "FootPlant: the pelvis drop is planned over the clip, smooth, and legs never over-extend "
     "(walker and random settings, fixed seed)",
@@ -1019,7 +1039,7 @@ TEST_CASE(
   const BakeResult flat = bake_graph(flat_graph);
   const std::vector<FootContact> flat_contacts = planted_runs(flat, flat_graph);
   REQUIRE(flat_contacts.size() >= 2);
-  std::vector<Mat4> a(joints), b(joints);
+  std::vector<Mat4> a(joints);
   std::vector<float> toe_z;
   for (const FootContact& c : flat_contacts) {
     float z = -1e9f;
@@ -1041,56 +1061,123 @@ TEST_CASE(
     const float riser = toe_z[static_cast<std::size_t>(which)] - over;
     INFO("trial " << trial << ": contact " << which << ", a " << rise << " m riser at z " << riser
                   << ", the toe " << over << " m over it");
-    // 1 mm rows along z from -0.5 to 1.5 m, constant along x.
-    Heightfield field;
-    field.width = 1;
-    field.height = 2001;
-    field.origin = Vec2(0.0f, -0.5f);
-    field.size = Vec2(0.0f, 2.0f);
-    field.heights.assign(static_cast<std::size_t>(field.height), 0.0f);
+    // 1 mm rows.
+    Heightfield field = terrain_rows(2001);
     for (int row = 0; row < field.height; ++row)
       if (-0.5f + 0.001f * static_cast<float>(row) >= riser)
         field.heights[static_cast<std::size_t>(row)] = rise;
     const std::filesystem::path file = dir / ("riser_" + std::to_string(trial) + ".exr");
-    REQUIRE(write_heightfield(file, field));
-    auto ground = Ground::heightfield(field);
-    REQUIRE(ground);
     for (const bool shift_off : {false, true}) {
       INFO((shift_off ? "max_tread_shift 0" : "max_tread_shift default"));
-      const CompiledGraphPtr g = test::compile_ok(
-          graph_text("", R"("ground": "heightfield", "ground_heightfield": ")" + file.string() +
-                             "\"" + (shift_off ? R"(, "max_tread_shift": 0)" : "")),
-          s, w.clips, ik_registry());
-      const BakeResult out = bake_graph(g);
-      const std::vector<FootContact> contacts = planted_runs(out, g);
-      REQUIRE(contacts.size() == flat_contacts.size());
-      const FootContact& c = contacts[static_cast<std::size_t>(which)];
-      const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
+      const TerrainBake t = bake_on_terrain(field, file, shift_off, src);
+      REQUIRE(t.heights.size() == flat_contacts.size());
       // The planted ankle's height above the terrain over the source's above flat ground.
-      float high_rise = -1e9f;
-      for (int f = c.first; f <= c.last; ++f) {
-        model_at(s, out.clip, f, a);
-        model_at(s, src.clip, f, b);
-        high_rise = std::max(high_rise, ground->height_above(test::position(a[ankle])) -
-                                            test::position(b[ankle]).y());
-      }
-      const float deepest = deepest_foot_point(s, out.clip, *ground);
-      const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero());
-      INFO("float over the source's " << high_rise << " m, deepest " << deepest << " m, pops "
-                                      << after.peak_angular_acceleration << " (source "
+      const float high_rise = t.heights[static_cast<std::size_t>(which)].high_rise;
+      INFO("float over the source's " << high_rise << " m, deepest " << t.deepest << " m, pops "
+                                      << t.metrics.peak_angular_acceleration << " (source "
                                       << source_peak << ")");
-      CHECK(deepest >= -1e-3f);
-      CHECK(max_contact_skate(after) <= 1e-3f);
+      CHECK(t.deepest >= -1e-3f);
+      CHECK(max_contact_skate(t.metrics) <= 1e-3f);
       if (shift_off) {
         risen += high_rise > 0.01f ? 1 : 0;
       } else {
         CHECK(std::abs(high_rise) <= 3e-3f);
         // (Risen instead, a foot on a sharp riser pops: up to 1.3x the source's in these draws.)
-        CHECK(after.peak_angular_acceleration <= 1.1f * source_peak);
+        CHECK(t.metrics.peak_angular_acceleration <= 1.1f * source_peak);
       }
     }
   }
   CHECK(risen >= 2);  // with the shift off, the toe's tread lifts the foot in some draws
+}
+
+}  // namespace ikg
+
+namespace ikg {
+
+// plant_at mean holds a foot away from where the source foot lands and leaves. The swings carry
+// that offset (eased over the whole swing), so the ease windows bridge only the source's own
+// slide, as at start. Walker in root motion, held in place (both outputs), and random contact
+// layouts written in the graph (fixed seed): skate <= 1 mm per contact, no new penetration, pops
+// within 1.1x the source's, and the foot held at the contact's mean. (On the walker the peak is
+// the source's own swing knee, which masks the ease: 1.075x before the swings carried the offset,
+// 1.072x after; CesiumMan's 1.19x is in the test above.)
+TEST_CASE(
+    "FootPlant: plant_at mean holds feet at the contact's mean with no new pops (walker, in "
+    "place, random contact layouts, fixed seed)",
+    "[plugin][foot_plant]") {
+  struct Run {
+    const Walker* walker;
+    std::string fields;
+    bool moving_ground;
+  };
+  std::vector<Run> runs = {{&walker(), "", false},
+                           {&in_place_walker(), R"("output": "in_place")", true},
+                           {&in_place_walker(), R"("output": "root_motion")", true}};
+  std::mt19937 rng(61);
+  std::uniform_real_distribution<float> first_start(0.0f, 0.2f), first_end(0.4f, 0.63f);
+  std::uniform_real_distribution<float> second_start(0.6f, 0.8f), second_end(0.95f, 1.2f);
+  std::uniform_real_distribution<float> blend(0.1f, 0.2f);
+  for (int trial = 0; trial < 6; ++trial) {
+    const float a0 = first_start(rng), b0 = first_end(rng), a1 = second_start(rng),
+                b1 = second_end(rng), blend_time = blend(rng);
+    runs.push_back({&walker(),
+                    "\"blend_time\": " + std::to_string(blend_time) +
+                        R"(, "contacts": [{"foot": 0, "start": )" + std::to_string(a0) +
+                        ", \"end\": " + std::to_string(b0) + R"(}, {"foot": 1, "start": )" +
+                        std::to_string(a1) + ", \"end\": " + std::to_string(b1) + "}]",
+                    false});
+  }
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const Run& run = runs[i];
+    const Skeleton& s = run.walker->skeleton;
+    const std::string fields =
+        R"("plant_at": "mean")" + (run.fields.empty() ? "" : ", " + run.fields);
+    INFO("run " << i << ": " << fields);
+    const BakeResult src = bake_graph(
+        test::compile_ok(graph_text("", R"("alpha": 0)"), s, run.walker->clips, ik_registry()),
+        *run.walker);
+    const CompiledGraphPtr g =
+        test::compile_ok(graph_text("", fields), s, run.walker->clips, ik_registry());
+    const BakeResult out = bake_graph(g, *run.walker);
+    const std::vector<FootContact> contacts = planted_runs(out, g);
+    REQUIRE(contacts.size() >= 2);
+    Vec3 velocity = Vec3::Zero(), output_velocity = Vec3::Zero();
+    if (run.moving_ground) {
+      GraphInstance probe(g);
+      Pose pose(s);
+      probe.evaluate(FrameContext{}, pose);
+      const int plant = g->find_node("plant");
+      const auto& d = g->nodes()[plant].descriptor();
+      velocity = std::get<Vec3>(probe.output_value(plant, d.find_output("ground_velocity")));
+      output_velocity = std::get<Vec3>(probe.output_value(plant, d.find_output("output_velocity")));
+    }
+    const MotionMetrics before = metrics(s, src.clip, nullptr, contacts, velocity);
+    const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, output_velocity);
+    INFO("skate per contact, worst: "
+         << max_contact_skate(after) << " m; pops " << after.peak_angular_acceleration << " ("
+         << s.names[after.peak_acceleration_joint] << ", frame " << after.peak_acceleration_frame
+         << "; source " << before.peak_angular_acceleration << ")");
+    CHECK(max_contact_skate(after) <= 1e-3f);
+    CHECK(after.max_penetration <= before.max_penetration + 1e-3f);
+    CHECK(after.peak_angular_acceleration <= 1.1f * before.peak_angular_acceleration);
+    if (i != 0) continue;
+    // Root motion, detected contacts on the clip's frames: each planted ankle stands at the
+    // horizontal mean of the source's ankle over its contact.
+    std::vector<Mat4> model(static_cast<std::size_t>(s.joint_count()));
+    for (const FootContact& c : contacts) {
+      const int ankle = s.find(c.foot == 0 ? "foot_l" : "foot_r");
+      Vec3 mean = Vec3::Zero();
+      for (int f = c.first; f <= c.last; ++f) {
+        model_at(s, src.clip, static_cast<std::size_t>(f), model);
+        mean += test::position(model[ankle]);
+      }
+      mean /= static_cast<float>(c.last - c.first + 1);
+      model_at(s, out.clip, static_cast<std::size_t>(c.first), model);
+      const Vec3 held = test::position(model[ankle]);
+      INFO("foot " << c.foot << " held " << (held - mean).transpose() << " m off the mean");
+      CHECK(Vec2(held.x() - mean.x(), held.z() - mean.z()).norm() <= 1e-3f);
+    }
+  }
 }
 
 }  // namespace ikg
