@@ -2,6 +2,7 @@
 // --output-dir, errors before anything is written, and a progress bar only on a terminal.
 #include <catch2/catch.hpp>
 #include <cstdlib>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "support/test_support.h"
@@ -211,4 +212,60 @@ TEST_CASE("bake draws a progress bar on a terminal and erases it", "[tools][cli]
   REQUIRE(erased != std::string::npos);
   CHECK(erased > bar);
   CHECK(tty.find("\"Walk\" -> \"Walk_ik\"") > erased);
+}
+
+TEST_CASE("bake with several failing inputs names the first in input order, for any --jobs",
+          "[tools][cli][bake][parallel]") {
+  ikg::test::TempDir dir;
+  const fs::path walker = ikg::test::sample_character();
+  for (const char* sub : {"in", "out"}) fs::create_directories(dir / sub);
+  for (const char* name : {"a.glb", "b.glb", "d.glb", "f.glb"}) fs::copy_file(walker, dir / "in" / name);
+  {
+    std::ofstream bad(dir / "in" / "c.glb", std::ios::binary);
+    bad << "not a glTF";
+  }
+  // Good inputs before, between and after two bad ones: c cannot be read, e does not exist.
+  std::string inputs;
+  for (const char* name : {"a.glb", "b.glb", "c.glb", "d.glb", "e.glb", "f.glb"})
+    inputs += " --input " + sh_quoted(dir / "in" / name);
+  std::string first_error;
+  for (int round = 0; round < 3; ++round)
+    for (int jobs : {1, 2, 3}) {
+      CAPTURE(round, jobs);
+      const auto r = run_ikgraph("bake " + sh_quoted(identity) + inputs + " --output-dir " +
+                                 sh_quoted(dir / "out") + " --jobs " + std::to_string(jobs));
+      CHECK(r.exit_code == 2);
+      CHECK(line_count(r.err) == 1);
+      CHECK(r.err.find("c.glb") != std::string::npos);
+      CHECK(r.out.empty());
+      CHECK(file_count(dir / "out") == 0);  // a and b were baked, and removed
+      if (first_error.empty()) first_error = r.err;
+      CHECK(r.err == first_error);
+    }
+}
+
+TEST_CASE("bake --all-clips --exr: two inputs whose textures would be one file fail with one line",
+          "[tools][cli][bake][parallel]") {
+  ikg::test::TempDir dir;
+  const fs::path walker = ikg::test::sample_character();
+  for (const char* sub : {"a", "b", "out"}) fs::create_directories(dir / sub);
+  fs::copy_file(walker, dir / "a" / "walk.glb");
+  // walk.glb and walk.gltf are different outputs, but both textures are out/walk.t_Walk.exr: only
+  // known once the clips are loaded.
+  const auto gltf =
+      run_ikgraph("resample " + sh_quoted(walker) + " --output " + sh_quoted(dir / "b" / "walk.gltf"));
+  REQUIRE(gltf.exit_code == 0);
+  for (int jobs : {1, 2}) {
+    CAPTURE(jobs);
+    const auto r = run_ikgraph("bake " + sh_quoted(identity) + " --input " +
+                               sh_quoted(dir / "a" / "walk.glb") + " --input " +
+                               sh_quoted(dir / "b" / "walk.gltf") + " --output-dir " +
+                               sh_quoted(dir / "out") + " --all-clips --exr t.exr --jobs " +
+                               std::to_string(jobs));
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("walk.t_Walk.exr: the animation texture would overwrite another file of this "
+                     "bake") != std::string::npos);
+    CHECK(file_count(dir / "out") == 0);
+  }
 }
