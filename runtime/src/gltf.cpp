@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -1511,10 +1512,19 @@ void append_aligned(Bytes* out, const unsigned char* data, std::size_t size) {
 }
 
 void append_floats(Bytes* out, const std::vector<float>& values) {
-  for (float v : values) {
-    std::uint32_t bits;
-    std::memcpy(&bits, &v, sizeof bits);
-    for (int b = 0; b < 4; ++b) out->push_back(static_cast<unsigned char>(bits >> (8 * b)));
+  const std::size_t at = out->size();
+  out->resize(at + 4 * values.size());
+  unsigned char* p = out->data() + at;
+  if constexpr (std::endian::native == std::endian::little) {
+    // glTF is little-endian: the floats' bytes as they are, in one copy (a baked clip's keys are
+    // most of the file).
+    if (!values.empty()) std::memcpy(p, values.data(), 4 * values.size());
+  } else {
+    for (float v : values) {
+      std::uint32_t bits;
+      std::memcpy(&bits, &v, sizeof bits);
+      for (int b = 0; b < 4; ++b) *p++ = static_cast<unsigned char>(bits >> (8 * b));
+    }
   }
 }
 
@@ -1578,9 +1588,10 @@ Json float_array(std::initializer_list<float> values) {
 // The animation JSON for one baked clip; its keys and values are appended to `data`, with
 // accessors starting at `accessors->size()` and bytes at `data_base + data->size()` of the new
 // buffer view `view`.
+// `written`: written_channels() of the clip.
 Json bake_animation(const Reporter& report, const std::string& element, const GltfDocument& doc,
-                    const BakedClip& baked, int view, Json* accessors, Bytes* data,
-                    std::set<int>* animated_nodes) {
+                    const BakedClip& baked, const std::vector<std::uint8_t>& written, int view,
+                    Json* accessors, Bytes* data, std::set<int>* animated_nodes) {
   if (baked.skeleton < 0 || baked.skeleton >= static_cast<int>(doc.skeletons.size())) {
     report.fail(element + ".skeleton", std::to_string(baked.skeleton) + " out of range (" +
                                            std::to_string(doc.skeletons.size()) + " skeletons)");
@@ -1712,7 +1723,6 @@ Json bake_animation(const Reporter& report, const std::string& element, const Gl
                                std::to_string(node) + ", which the document does not have");
     }
   }
-  const std::vector<std::uint8_t> written = written_channels(skeleton, baked);
   for (std::size_t c = 0; c < written.size(); ++c) {
     if (written[c]) add_channel(c / 3, static_cast<TrackPath>(c % 3));
   }
@@ -1837,6 +1847,22 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
   const std::size_t original_animations = animations.size();
   const int view = static_cast<int>(views.size());
   Bytes baked_data;
+  // Each clip's channels, and room for all their keys at once: appended key by key, the buffer
+  // grew by copies into fresh pages, a tenth of a bake's time.
+  std::vector<std::vector<std::uint8_t>> written(clips.size());
+  std::size_t baked_bytes = 0;
+  for (std::size_t c = 0; c < clips.size(); ++c) {
+    const BakedClip& clip = clips[c];
+    if (clip.skeleton < 0 || clip.skeleton >= static_cast<int>(doc.skeletons.size())) continue;
+    written[c] = written_channels(doc.skeletons[static_cast<std::size_t>(clip.skeleton)], clip);
+    baked_bytes += 4 * clip.times.size();
+    for (std::size_t k = 0; k < written[c].size(); ++k) {
+      if (!written[c][k]) continue;
+      const std::size_t keys = k < clip.kept_keys.size() ? clip.kept_keys[k].size() : clip.times.size();
+      baked_bytes += keys * (static_cast<TrackPath>(k % 3) == TrackPath::rotation ? 16 : 12);
+    }
+  }
+  baked_data.reserve(baked_bytes);
   std::set<int> replaced;
   std::set<int> animated_nodes;
   for (std::size_t c = 0; c < clips.size(); ++c) {
@@ -1850,8 +1876,8 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
       report.fail(element + ".replaces",
                   "animation " + std::to_string(clip.replaces) + " is replaced twice");
     }
-    Json animation = bake_animation(report, element, doc, clip, view, &json["accessors"],
-                                    &baked_data, &animated_nodes);
+    Json animation = bake_animation(report, element, doc, clip, written[c], view,
+                                    &json["accessors"], &baked_data, &animated_nodes);
     if (clip.replaces >= 0) {
       animations[static_cast<std::size_t>(clip.replaces)] = std::move(animation);
     } else {
@@ -1861,6 +1887,7 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
   if (!baked_data.empty()) {
     views.push_back(Json::object(
         {{"buffer", 0}, {"byteOffset", data.size()}, {"byteLength", baked_data.size()}}));
+    data.reserve(data.size() + baked_data.size() + 4);
     append_aligned(&data, baked_data.data(), baked_data.size());
   }
   // Erasing shifts the keys after the erased one: `views` and `animations` are not used after.
