@@ -15,6 +15,7 @@
 #include "ikg/graph/bake_clips.h"
 #include "ikg/graph/graph.h"
 #include "ikg/ik/nodes.h"
+#include "ikg/runtime/large_buffer.h"
 
 namespace {
 
@@ -90,9 +91,9 @@ Usage usage_now() {
   return Usage{seconds(u.ru_utime) + seconds(u.ru_stime), double(u.ru_minflt)};
 }
 
-// How the memory a bake's smaller buffers (graphs, poses, traces) come from. The frames
-// themselves, 16 x 1.5 MB, are LargeVectors: always freshly mapped on huge pages, whichever this
-// is.
+// How the memory a bake's buffers come from. The frames themselves, 16 x 1.5 MB, are
+// LargeVectors on huge pages: kept for reuse when freed (large_buffer_cache_limit) with reused
+// memory, released before each bake with fresh memory.
 enum class Memory {
   // Reused: what earlier bakes freed stays in the process (the bake's own work).
   reused,
@@ -121,7 +122,9 @@ bool fix_allocator(Memory memory) {
 }
 
 // Wall time of one bake; its CPU time and page faults are added to `usage`.
-double bake_seconds(const std::vector<BakeTask>& tasks, int threads, Usage& usage) {
+double bake_seconds(const std::vector<BakeTask>& tasks, int threads, bool fresh_frames,
+                    Usage& usage) {
+  if (fresh_frames) release_large_buffer_cache();
   const Usage before = usage_now();
   const auto start = std::chrono::steady_clock::now();
   double seconds = 0.0;
@@ -151,12 +154,13 @@ void bake_library(benchmark::State& state, std::initializer_list<int> counts, Me
   std::vector<Usage> usage(counts.size());
   // One untimed bake per count: every arena the timed bakes use then exists and, for reused
   // memory, holds their pages.
-  for (int threads : counts) bake_seconds(tasks, threads, usage.front());
+  const bool fresh = memory == Memory::fresh;
+  for (int threads : counts) bake_seconds(tasks, threads, fresh, usage.front());
   usage.front() = Usage{};
   for (auto _ : state) {
     double last = 0.0;
     for (std::size_t k = 0; k < counts.size(); ++k) {
-      last = bake_seconds(tasks, counts.begin()[k], usage[k]);
+      last = bake_seconds(tasks, counts.begin()[k], fresh, usage[k]);
       seconds[k] += last;
     }
     state.SetIterationTime(last);

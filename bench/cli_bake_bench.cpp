@@ -1,0 +1,93 @@
+// `ikgraph bake` of a library of inputs, the whole process timed: --jobs 1 against --jobs 2.
+// The figure (>= 1.8x on 2 cores) is for what a user runs, loading and writing included.
+#include <benchmark/benchmark.h>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int input_count = 16;
+
+// 16 copies of the bundled walker in a temporary folder, and a folder for the baked copies.
+struct Library {
+  fs::path dir;
+  std::vector<std::string> inputs;
+  Library() {
+    dir = fs::temp_directory_path() / ("ikg-cli-bench-" + std::to_string(getpid()));
+    fs::create_directories(dir / "in");
+    fs::create_directories(dir / "out");
+    for (int i = 0; i < input_count; ++i) {
+      const fs::path p = dir / "in" / ("walk" + std::to_string(i) + ".glb");
+      fs::copy_file(IKG_SAMPLE_WALKER, p, fs::copy_options::overwrite_existing);
+      inputs.push_back(p.string());
+    }
+  }
+  ~Library() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
+// Wall time of one `ikgraph bake` process, start to exit.
+double bake_seconds(const Library& l, int jobs) {
+  // The walk (1.2 s) at 1000 fps: 1201 frames per input, as a 20 s clip at 60 fps, so that the
+  // bake is the larger part, as in a library of long takes; loading and writing are timed too.
+  std::vector<std::string> args = {IKGRAPH_EXE, "bake",
+                                   IKG_SOURCE_DIR "/samples/graphs/walker_foot_plant.json",
+                                   "--fps", "1000", "--output-dir", (l.dir / "out").string(),
+                                   "--jobs", std::to_string(jobs)};
+  for (const std::string& in : l.inputs) {
+    args.push_back("--input");
+    args.push_back(in);
+  }
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+  const auto start = std::chrono::steady_clock::now();
+  pid_t pid = 0;
+  if (posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ) != 0)
+    throw std::runtime_error("cannot start " + std::string(IKGRAPH_EXE));
+  int status = 0;
+  waitpid(pid, &status, 0);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  posix_spawn_file_actions_destroy(&actions);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw std::runtime_error("ikgraph bake failed in the benchmark");
+  return seconds;
+}
+
+// --jobs 1 and --jobs 2 alternating, so that the machine's load falls on both alike; the time is
+// the two-job run's and `speedup` the one-job time over it.
+void BM_CliBakeSpeedup(benchmark::State& state) {
+  const Library library;
+  bake_seconds(library, 1);  // the page cache holds the program, plugin and inputs
+  double one = 0.0, two = 0.0;
+  for (auto _ : state) {
+    one += bake_seconds(library, 1);
+    const double t = bake_seconds(library, 2);
+    two += t;
+    state.SetIterationTime(t);
+  }
+  state.counters["jobs1_ms"] = benchmark::Counter(1e3 * one, benchmark::Counter::kAvgIterations);
+  state.counters["speedup"] = one / two;
+}
+BENCHMARK(BM_CliBakeSpeedup)->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+}  // namespace
