@@ -1512,14 +1512,15 @@ void append_aligned(Bytes* out, const unsigned char* data, std::size_t size) {
 }
 
 void append_floats(Bytes* out, const std::vector<float>& values) {
-  const std::size_t at = out->size();
-  out->resize(at + 4 * values.size());
-  unsigned char* p = out->data() + at;
   if constexpr (std::endian::native == std::endian::little) {
     // glTF is little-endian: the floats' bytes as they are, in one copy (a baked clip's keys are
     // most of the file).
-    if (!values.empty()) std::memcpy(p, values.data(), 4 * values.size());
+    const auto* bytes = reinterpret_cast<const unsigned char*>(values.data());
+    out->insert(out->end(), bytes, bytes + 4 * values.size());
   } else {
+    const std::size_t at = out->size();
+    out->resize(at + 4 * values.size());
+    unsigned char* p = out->data() + at;
     for (float v : values) {
       std::uint32_t bits;
       std::memcpy(&bits, &v, sizeof bits);
@@ -1585,13 +1586,13 @@ Json float_array(std::initializer_list<float> values) {
   return out;
 }
 
-// The animation JSON for one baked clip; its keys and values are appended to `data`, with
-// accessors starting at `accessors->size()` and bytes at `data_base + data->size()` of the new
-// buffer view `view`.
-// `written`: written_channels() of the clip.
+// The animation JSON for one baked clip (`written`: its written_channels()); its keys and values
+// are appended to `data`, in the buffer view `view` that starts at `view_start` in it, with
+// accessors from `accessors->size()` on.
 Json bake_animation(const Reporter& report, const std::string& element, const GltfDocument& doc,
                     const BakedClip& baked, const std::vector<std::uint8_t>& written, int view,
-                    Json* accessors, Bytes* data, std::set<int>* animated_nodes) {
+                    std::size_t view_start, Json* accessors, Bytes* data,
+                    std::set<int>* animated_nodes) {
   if (baked.skeleton < 0 || baked.skeleton >= static_cast<int>(doc.skeletons.size())) {
     report.fail(element + ".skeleton", std::to_string(baked.skeleton) + " out of range (" +
                                            std::to_string(doc.skeletons.size()) + " skeletons)");
@@ -1646,7 +1647,7 @@ Json bake_animation(const Reporter& report, const std::string& element, const Gl
                                 std::size_t count, const Json* min, const Json* max) {
     Json accessor = Json::object();
     accessor["bufferView"] = view;
-    if (!data->empty()) accessor["byteOffset"] = data->size();
+    if (data->size() > view_start) accessor["byteOffset"] = data->size() - view_start;
     accessor["componentType"] = TINYGLTF_COMPONENT_TYPE_FLOAT;
     accessor["count"] = count;
     accessor["type"] = type;
@@ -1846,9 +1847,11 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
   Json& animations = json["animations"];
   const std::size_t original_animations = animations.size();
   const int view = static_cast<int>(views.size());
-  Bytes baked_data;
-  // Each clip's channels, and room for all their keys at once: appended key by key, the buffer
-  // grew by copies into fresh pages, a tenth of a bake's time.
+  // The baked keys go into `data` itself, after the source's buffers and images (each padded to 4
+  // bytes, so the view is aligned). Each clip's channels first, and room for all their keys at
+  // once: appended key by key into a buffer of their own, copied after, the bytes were moved
+  // again and again into fresh pages, a tenth of a bake's time.
+  const std::size_t view_start = data.size();
   std::vector<std::vector<std::uint8_t>> written(clips.size());
   std::size_t baked_bytes = 0;
   for (std::size_t c = 0; c < clips.size(); ++c) {
@@ -1862,7 +1865,7 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
       baked_bytes += keys * (static_cast<TrackPath>(k % 3) == TrackPath::rotation ? 16 : 12);
     }
   }
-  baked_data.reserve(baked_bytes);
+  data.reserve(view_start + baked_bytes + 4);
   std::set<int> replaced;
   std::set<int> animated_nodes;
   for (std::size_t c = 0; c < clips.size(); ++c) {
@@ -1877,18 +1880,17 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
                   "animation " + std::to_string(clip.replaces) + " is replaced twice");
     }
     Json animation = bake_animation(report, element, doc, clip, written[c], view,
-                                    &json["accessors"], &baked_data, &animated_nodes);
+                                    view_start, &json["accessors"], &data, &animated_nodes);
     if (clip.replaces >= 0) {
       animations[static_cast<std::size_t>(clip.replaces)] = std::move(animation);
     } else {
       animations.push_back(std::move(animation));
     }
   }
-  if (!baked_data.empty()) {
+  if (data.size() > view_start) {
     views.push_back(Json::object(
-        {{"buffer", 0}, {"byteOffset", data.size()}, {"byteLength", baked_data.size()}}));
-    data.reserve(data.size() + baked_data.size() + 4);
-    append_aligned(&data, baked_data.data(), baked_data.size());
+        {{"buffer", 0}, {"byteOffset", view_start}, {"byteLength", data.size() - view_start}}));
+    while (data.size() % 4 != 0) data.push_back(0);
   }
   // Erasing shifts the keys after the erased one: `views` and `animations` are not used after.
   const bool no_animations = animations.empty(), no_views = views.empty();
