@@ -1506,12 +1506,15 @@ Result<int> find_by_name(const GltfDocument& doc, const std::vector<std::string>
 // ---------------------------------------------------------------------------------------------
 // Export
 
-void append_aligned(Bytes* out, const unsigned char* data, std::size_t size) {
+// The buffer a written file's binary data is assembled in: megabytes, first touched once.
+using OutputBytes = LargeVector<unsigned char>;
+
+void append_aligned(OutputBytes* out, const unsigned char* data, std::size_t size) {
   out->insert(out->end(), data, data + size);
   while (out->size() % 4 != 0) out->push_back(0);
 }
 
-void append_floats(Bytes* out, const std::vector<float>& values) {
+void append_floats(OutputBytes* out, const std::vector<float>& values) {
   if constexpr (std::endian::native == std::endian::little) {
     // glTF is little-endian: the floats' bytes as they are, in one copy (a baked clip's keys are
     // most of the file).
@@ -1591,7 +1594,7 @@ Json float_array(std::initializer_list<float> values) {
 // accessors from `accessors->size()` on.
 Json bake_animation(const Reporter& report, const std::string& element, const GltfDocument& doc,
                     const BakedClip& baked, const std::vector<std::uint8_t>& written, int view,
-                    std::size_t view_start, Json* accessors, Bytes* data,
+                    std::size_t view_start, Json* accessors, OutputBytes* data,
                     std::set<int>* animated_nodes) {
   if (baked.skeleton < 0 || baked.skeleton >= static_cast<int>(doc.skeletons.size())) {
     report.fail(element + ".skeleton", std::to_string(baked.skeleton) + " out of range (" +
@@ -1679,12 +1682,13 @@ Json bake_animation(const Reporter& report, const std::string& element, const Gl
 
   Json channels = Json::array();
   Json samplers = Json::array();
+  std::vector<float> values;  // one channel's, reused: a clip has hundreds
   const auto add_channel = [&](std::size_t j, TrackPath path) {
     const std::vector<int>* kept = baked.kept_keys.empty()
                                        ? nullptr
                                        : &baked.kept_keys[j * 3 + static_cast<std::size_t>(path)];
     const std::size_t keys = kept ? kept->size() : frames;
-    std::vector<float> values;
+    values.clear();
     values.reserve(keys * 4);
     Quat previous = Quat::Identity();
     for (std::size_t k = 0; k < keys; ++k) {
@@ -1744,7 +1748,7 @@ fs::path temp_path(const fs::path& final_path) {
 }
 
 // Writes bytes to `path`; on failure removes what it created.
-bool write_whole(const fs::path& path, const std::string& head, const Bytes& body,
+bool write_whole(const fs::path& path, const std::string& head, const OutputBytes& body,
                  std::string* why) {
   {
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
@@ -1797,7 +1801,7 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
   Json json = source.json;
   // One buffer: every input buffer is concatenated, so the copy is self-contained wherever it
   // is written (external .bin files and images of a .gltf input need not be next to it).
-  Bytes data;
+  OutputBytes data;
   std::vector<std::size_t> base;
   for (const Bytes& buffer : source.buffers) {
     base.push_back(data.size());
