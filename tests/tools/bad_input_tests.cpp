@@ -221,7 +221,8 @@ TEST_CASE("ikgraph test: a number beyond float, or a negative distance, is bad i
   CHECK(ok.exit_code == 0);
 }
 
-TEST_CASE("--fps and a spec's fps are rates in [1, 1000] frames per second", "[tools][cli]") {
+TEST_CASE("resample's --fps and a spec's fps are rates in [1, 1000] frames per second",
+          "[tools][cli]") {
   // 1e-30 passed the old (0, 1000] and baked two frames; 0 was taken as the default.
   ikg::test::TempDir dir;
   const auto input = ikg::test::sample_character();
