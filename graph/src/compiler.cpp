@@ -6,7 +6,9 @@
 #include <functional>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
+#include <utility>
 
 #include "suggest.h"
 
@@ -21,6 +23,32 @@ constexpr const char* output_pose_type = "OutputPose";
 // A constant as the user wrote it, cut short for messages.
 std::string shown(const std::string& literal) {
   return literal.size() <= 40 ? literal : literal.substr(0, 37) + "...";
+}
+
+// The first number in `j` that a float cannot hold (1e39 is a finite double but an infinite
+// float), as its path below `j` ("", "[1]", ".scale[0]") and its JSON text; nullopt when all fit.
+// Checked before any conversion, so "finite" below can only mean what the user wrote.
+std::optional<std::pair<std::string, std::string>> beyond_float(const Json& j) {
+  if (j.is_number_float() || j.is_number_integer()) {
+    const double v = j.get<double>();
+    if (!(std::abs(v) <= static_cast<double>(std::numeric_limits<float>::max())))
+      return std::pair<std::string, std::string>{"", j.dump()};
+    return std::nullopt;
+  }
+  if (j.is_array()) {
+    for (std::size_t i = 0; i < j.size(); ++i)
+      if (auto inner = beyond_float(j[i])) {
+        inner->first = "[" + std::to_string(i) + "]" + inner->first;
+        return inner;
+      }
+  } else if (j.is_object()) {
+    for (const auto& [key, value] : j.items())
+      if (auto inner = beyond_float(value)) {
+        inner->first = "." + key + inner->first;
+        return inner;
+      }
+  }
+  return std::nullopt;
 }
 
 bool read_floats(const Json& j, std::size_t count, float* out) {
@@ -264,6 +292,14 @@ bool GraphCompiler::parse_constant(int node, const PinDesc& pin, const NodeField
     error(node, field.key, "expected " + expected + ", got " + shown(field.literal));
     return false;
   };
+  if (pin.type == PinType::float_ || pin.type == PinType::vec3 || pin.type == PinType::quat ||
+      pin.type == PinType::transform) {
+    if (auto beyond = beyond_float(j)) {
+      error(node, field.key + beyond->first,
+            beyond->second + " is out of float range (magnitude at most 3.4e38)");
+      return false;
+    }
+  }
   switch (pin.type) {
     case PinType::pose:
       return wrong("a link to a pose (\"@id\"): a Pose cannot be a constant");
@@ -282,11 +318,19 @@ bool GraphCompiler::parse_constant(int node, const PinDesc& pin, const NodeField
     }
     case PinType::int_: {
       if (!j.is_number_integer()) return wrong("an Int");
-      const long long v = j.get<long long>();
-      if (!(static_cast<double>(v) >= pin.min && static_cast<double>(v) <= pin.max) ||
-          v < std::numeric_limits<std::int32_t>::min() ||
-          v > std::numeric_limits<std::int32_t>::max()) {
-        error(node, field.key, field.literal + " is out of range " + range_text(pin));
+      // An unsigned beyond long long read as one wraps (18446744073709551615 is -1).
+      const long long v = j.is_number_unsigned() && j.get<unsigned long long>() > 0xffffffffULL
+                              ? std::numeric_limits<long long>::max()
+                              : j.get<long long>();
+      // The pin's range within an Int's: an unbounded pin still holds only 32 bits.
+      const double lo = std::max(static_cast<double>(pin.min),
+                                 double(std::numeric_limits<std::int32_t>::min()));
+      const double hi = std::min(static_cast<double>(pin.max),
+                                 double(std::numeric_limits<std::int32_t>::max()));
+      if (!(static_cast<double>(v) >= lo && static_cast<double>(v) <= hi)) {
+        error(node, field.key,
+              field.literal + " is out of range [" + std::to_string(std::llround(std::ceil(lo))) +
+                  ", " + std::to_string(std::llround(std::floor(hi))) + "]");
         return false;
       }
       out = static_cast<std::int32_t>(v);

@@ -8,6 +8,7 @@
 #include <cctype>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <system_error>
@@ -124,6 +125,12 @@ class DescriptorReader {
     const Json& v = object[key];
     if (!v.is_number_integer()) {
       error(key, "must be an integer, not " + v.dump());
+      return false;
+    }
+    // Read as an int, 4294967297 wrapped to 1: a FileVersion of 1.
+    const double d = v.get<double>();
+    if (!(d >= std::numeric_limits<int>::min() && d <= std::numeric_limits<int>::max())) {
+      error(key, v.dump() + " is out of range (a 32-bit integer)");
       return false;
     }
     out = v.get<int>();

@@ -36,11 +36,32 @@ class ChainProbe final : public SkeletalControl {
   int root_ = -1, tip_ = -1;
 };
 
+// A node with an Int parameter of any value, as a plugin may declare one.
+class IntProbe final : public Node {
+ public:
+  static const NodeDescriptor& descriptor() {
+    static const NodeDescriptor d{
+        .type = "IntProbe",
+        .category = "Test",
+        .doc = "Test node: an Int parameter without a range",
+        .params = {{.name = "count", .type = PinType::int_, .default_value = std::int32_t{0},
+                    .doc = "any Int"}},
+    };
+    return d;
+  }
+  void compile(NodeCompileContext& ctx) override { count_ = ctx.param<PinType::int_>("count"); }
+  void evaluate(EvalContext&, NodeState*) const noexcept override {}
+
+ private:
+  std::int32_t count_ = 0;
+};
+
 const NodeRegistry& test_registry() {
   static const NodeRegistry registry = [] {
     NodeRegistry r;
     register_core_nodes(r);
     REQUIRE(r.add<ChainProbe>("tests").ok());
+    REQUIRE(r.add<IntProbe>("tests").ok());
     return r;
   }();
   return registry;
@@ -119,6 +140,51 @@ TEST_CASE("compile error: value out of range", "[graph]") {
                              "out": {"type": "OutputPose", "pose": "@mod"})",
                           "walk_plant.json: nodes.mod.alpha: ");
   CHECK(contains(e, "1.5 is out of range [0, 1]"));
+}
+
+TEST_CASE("compile error: a number beyond float range names the number's element", "[graph]") {
+  // 1e39 is a finite double but an infinite float: it read as "expected a finite Float" of a
+  // finite number, and a Vec3's bad component was not named.
+  Fixture f;
+  const std::string beyond = " is out of float range";
+  CHECK(contains(f.single(clip_and_out + R"(, "c": {"type": "ConstFloat", "value": 1e39})",
+                          "walk_plant.json: nodes.c.value: "),
+                 "1e+39" + beyond));
+  CHECK(contains(f.single(clip_and_out + R"(, "c": {"type": "ConstFloat", "value": -4e38})",
+                          "walk_plant.json: nodes.c.value: "),
+                 "-4e+38" + beyond));
+  CHECK(contains(f.single(clip_and_out + R"(, "v": {"type": "Vec3Add", "a": [0, 1e39, 0]})",
+                          "walk_plant.json: nodes.v.a[1]: "),
+                 beyond));
+  CHECK(contains(f.single(clip_and_out + R"(, "q": {"type": "ConstQuat", "value": [0, 0, 0, 1e300]})",
+                          "walk_plant.json: nodes.q.value[3]: "),
+                 beyond));
+  CHECK(contains(f.single(clip_and_out + R"(, "t": {"type": "ConstTransform",
+                                                  "value": {"scale": [1, 1, 1e39]}})",
+                          "walk_plant.json: nodes.t.value.scale[2]: "),
+                 beyond));
+  // The largest floats themselves are values.
+  compile_ok(R"({"ikgraph": 1, "nodes": {)" + clip_and_out +
+                 R"(, "c": {"type": "ConstFloat", "value": -3.4e38},
+                      "v": {"type": "ConstVec3", "value": [3.4e38, 0, 1e-50]}}})",
+             f.skeleton, f.clips, test_registry());
+}
+
+TEST_CASE("compile error: an Int beyond 32 bits, however the JSON holds it", "[graph]") {
+  // 18446744073709551615 is an unsigned in the JSON; read as a long long it wrapped to -1, which
+  // a parameter without a range took.
+  Fixture f;
+  for (const char* count : {"18446744073709551615", "9223372036854775808", "4294967295",
+                            "2147483648", "-2147483649"}) {
+    INFO(count);
+    CHECK(contains(f.single(clip_and_out + R"(, "p": {"type": "IntProbe", "count": )" + count + "}",
+                            "walk_plant.json: nodes.p.count: "),
+                   std::string(count) + " is out of range"));
+  }
+  compile_ok(R"({"ikgraph": 1, "nodes": {)" + clip_and_out +
+                 R"(, "p": {"type": "IntProbe", "count": -2147483648},
+                      "q": {"type": "IntProbe", "count": 2147483647}}})",
+             f.skeleton, f.clips, test_registry());
 }
 
 TEST_CASE("compile error: enum value not among its values", "[graph]") {

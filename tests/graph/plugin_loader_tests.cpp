@@ -292,6 +292,12 @@ TEST_CASE("Descriptor JSON and keys are checked, every problem reported", "[plug
         std::vector<std::string>{f + "ApiVersion: missing (an integer)"});
   CHECK(errors_of(descriptor_json("ApiVersion", "\"1\"")) ==
         std::vector<std::string>{f + "ApiVersion: must be an integer, not \"1\""});
+  // Beyond 32 bits: read as an int, 4294967297 wrapped to 1, a version this ikgraph reads.
+  CHECK(errors_of(descriptor_json("FileVersion", "4294967297")) ==
+        std::vector<std::string>{f + "FileVersion: 4294967297 is out of range (a 32-bit integer)"});
+  CHECK(errors_of(descriptor_json("Version", "18446744073709551615")) ==
+        std::vector<std::string>{
+            f + "Version: 18446744073709551615 is out of range (a 32-bit integer)"});
   CHECK(errors_of(descriptor_json("FileVersion", "2")) ==
         std::vector<std::string>{f + "FileVersion: version 2, this ikgraph reads version 1"});
   CHECK(errors_of(descriptor_json("Name", "\"my plugin\"")) ==
