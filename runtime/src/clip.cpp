@@ -92,16 +92,24 @@ float key_rate(const Clip& clip) {
   return static_cast<float>(rate);
 }
 
+// A rate that is not positive and finite gives {0, end} (a still clip {0}), never NaN times; so
+// does any rate below 1 / end, however tiny: callers that take rates from users check them first
+// (the CLI's check_fps). Precondition (asserted): end * fps below 2^32, as the times are allocated
+// here.
 std::vector<float> frame_times(const Clip& clip, float fps) {
-  assert(fps > 0.0f && std::isfinite(fps));
   const double end = clip.end > 0.0f ? clip.end : 0.0;
+  // Not an assert: a bad rate has a safe answer, and this runs once per bake, not per frame.
   if (!(fps > 0.0f) || !std::isfinite(fps) || end == 0.0) {
     return end == 0.0 ? std::vector<float>{0.0f} : std::vector<float>{0.0f, clip.end};
   }
   const double step = 1.0 / fps;
   // A last regular frame this close to the end is the end frame: no near-duplicate pair.
   const double epsilon = 1e-3 * step;
-  const auto regular = static_cast<std::size_t>(std::floor(end * fps + 1e-3));
+  constexpr double max_frames = 4294967296.0;
+  const double count = std::floor(end * fps + 1e-3);
+  assert(count < max_frames && "frame_times: the caller bounds end * fps (check_frame_budget)");
+  // Capped: a broken precondition must not also be an undefined conversion to size_t.
+  const auto regular = static_cast<std::size_t>(std::min(count, max_frames));
   std::vector<float> times;
   times.reserve(regular + 2);
   times.push_back(0.0f);

@@ -891,7 +891,12 @@ Transform node_rest(const Reporter& report, const tinygltf::Node& node, std::siz
                                             std::to_string(size) + ")");
     }
     for (double x : v) {
-      if (!std::isfinite(x)) report.fail(element + "." + name, "NaN or Inf");
+      if (!std::isfinite(x)) {
+        report.fail(element + "." + name, "NaN or Inf");
+      } else if (std::abs(x) > static_cast<double>(std::numeric_limits<float>::max())) {
+        // Finite in the JSON, infinite once stored: every world matrix below it would be.
+        report.fail(element + "." + name, number(x) + " is out of float range");
+      }
     }
   };
   finite(node.translation, "translation", 3);

@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
 
@@ -108,6 +109,21 @@ TEST_CASE("frame_times covers [0, end] and always ends on the last frame", "[run
   SECTION("a still clip has one frame") {
     Clip c;
     REQUIRE(frame_times(c, 30.0f) == std::vector<float>{0.0f});
+  }
+  SECTION("a rate that is not positive and finite, or below 1 / end, gives the end frames") {
+    // 1e-30 fps reached the baker from `--fps`; none of these may give NaN times or an allocation.
+    Clip c;
+    c.end = 2.5f;
+    const std::vector<float> ends{0.0f, 2.5f};
+    for (float fps : {0.0f, -0.0f, -30.0f, std::numeric_limits<float>::quiet_NaN(),
+                      std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(),
+                      1e-30f, std::numeric_limits<float>::denorm_min(), 0.39f}) {
+      INFO(fps);
+      CHECK(frame_times(c, fps) == ends);
+    }
+    CHECK(frame_times(Clip{}, std::numeric_limits<float>::quiet_NaN()) == std::vector<float>{0.0f});
+    // Just above 1 / end there is a frame between.
+    CHECK(frame_times(c, 0.5f).size() == 3);
   }
   SECTION("strictly increasing at any rate and length") {
     std::mt19937 rng(8);

@@ -340,6 +340,26 @@ TEST_CASE("glTF bad input: NaN or Inf in keys", "[runtime][gltf]") {
                {"animations[0].samplers[0].output", "zero-length quaternion at key 1"}, &dir);
 }
 
+TEST_CASE("glTF bad input: a node's number beyond float range", "[runtime][gltf]") {
+  // 1e39 is a finite double in the JSON but an infinite float once stored: the file loaded and
+  // every world matrix below the node was infinite.
+  ikg::test::TempDir dir;
+  Model translation;
+  translation.doc["nodes"][1]["translation"] = {0, 1e39, 0};
+  expect_error(translation.gltf(dir / "t.gltf"),
+               {"nodes[1].translation", "1e+39 is out of float range"}, &dir);
+  Model scale;
+  scale.doc["nodes"][0]["scale"] = {1, 1, -4e38};
+  expect_error(scale.glb(dir / "s.glb"), {"nodes[0].scale", "out of float range"}, &dir);
+  Model matrix;
+  matrix.doc["nodes"][0]["matrix"] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 1e300, 0, 0, 1};
+  expect_error(matrix.gltf(dir / "m.gltf"), {"nodes[0].matrix", "out of float range"}, &dir);
+  // The largest floats themselves load.
+  Model largest;
+  largest.doc["nodes"][1]["translation"] = {0, 3.4e38, 0};
+  CHECK(ikg::load_gltf(largest.gltf(dir / "ok.gltf")).ok());
+}
+
 TEST_CASE("glTF bad input: a cycle in the node hierarchy", "[runtime][gltf]") {
   ikg::test::TempDir dir;
   Model m;
