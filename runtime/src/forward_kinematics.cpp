@@ -1,4 +1,5 @@
 #include "ikg/runtime/forward_kinematics.h"
+#include "cpu_dispatch.h"
 
 #include <algorithm>
 #include <cassert>
@@ -101,7 +102,7 @@ inline void emit(const Linear4& m, const Transform& local, const float* parent, 
 // AVX's three-operand forms save the register copies SSE2's broadcasts need. Without FMA (and
 // with contraction off), each lane's arithmetic is the same as SSE2's: results are identical on
 // every x86-64 machine.
-__attribute__((target_clones("avx2", "default")))
+IKG_AVX2_CLONES
 #endif
 void run(const Skeleton& skeleton, int begin, int end, std::span<const Transform> local,
          std::span<Mat4> model) {

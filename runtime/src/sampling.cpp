@@ -1,4 +1,5 @@
 #include "ikg/runtime/sampling.h"
+#include "cpu_dispatch.h"
 
 #include <algorithm>
 #include <cassert>
@@ -354,7 +355,7 @@ namespace {
 // without division, and exactly the lerp weights when two keys coincide (θ = 0). As in forward
 // kinematics, an AVX2 clone without FMA: fewer register copies, the same results.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("avx2", "default")))
+IKG_AVX2_CLONES
 #endif
 void sample_packed(const PackedTimeline& p, int k, float u, const std::uint32_t* offsets,
                    char* out) {
