@@ -1594,13 +1594,18 @@ Json float_array(std::initializer_list<float> values) {
   return out;
 }
 
-// The animation JSON for one baked clip (`written`: its written_channels()); its keys and values
-// are appended to `data`, in the buffer view `view` that starts at `view_start` in it, with
-// accessors from `accessors->size()` on.
-Json bake_animation(const Reporter& report, const std::string& element, const GltfDocument& doc,
-                    const BakedClip& baked, const std::vector<std::uint8_t>& written, int view,
-                    std::size_t view_start, Json* accessors, OutputBytes* data,
-                    std::set<int>* animated_nodes) {
+// How errors name a clip: its index among those written, and its name.
+std::string clip_element(std::size_t index, const std::string& name) {
+  return "clips[" + std::to_string(index) + "] (" + in_quotes(name) + ")";
+}
+
+// `baked` encoded for the document (`element` names it in errors): the checks, then each written
+// channel's keys. Accessors are added in the order the file lists them: the clip's shared key
+// times first (a full clip), then per channel its values and, when first needed, the key times of
+// its set of kept frames (a reduced clip).
+EncodedClip encode(const Reporter& report, const std::string& element, const GltfDocument& doc,
+                   const BakedClip& baked) {
+  if (!doc.source) report.fail("", "the document has no glTF source to copy (not from load_gltf)");
   if (baked.skeleton < 0 || baked.skeleton >= static_cast<int>(doc.skeletons.size())) {
     report.fail(element + ".skeleton", std::to_string(baked.skeleton) + " out of range (" +
                                            std::to_string(doc.skeletons.size()) + " skeletons)");
@@ -1650,48 +1655,62 @@ Json bake_animation(const Reporter& report, const std::string& element, const Gl
       }
     }
   }
+  for (std::size_t j = 0; j < joints; ++j) {
+    const int node = skeleton.gltf_node[j];
+    if (node < 0 || static_cast<std::size_t>(node) >= node_count) {
+      report.fail(element, "skeleton joint " + std::to_string(j) + " names node " +
+                               std::to_string(node) + ", which the document does not have");
+    }
+  }
 
-  const auto add_accessor = [&](const std::vector<float>& values, const char* type,
-                                std::size_t count, const Json* min, const Json* max) {
-    Json accessor = Json::object();
-    accessor["bufferView"] = view;
-    if (data->size() > view_start) accessor["byteOffset"] = data->size() - view_start;
-    accessor["componentType"] = TINYGLTF_COMPONENT_TYPE_FLOAT;
-    accessor["count"] = count;
-    accessor["type"] = type;
-    if (min) accessor["min"] = *min;
-    if (max) accessor["max"] = *max;
-    append_floats(data, values);
-    accessors->push_back(std::move(accessor));
-    return static_cast<int>(accessors->size() - 1);
+  EncodedClip out;
+  out.name = baked.name;
+  out.replaces = baked.replaces;
+  const std::vector<std::uint8_t> written = written_channels(skeleton, baked);
+  std::size_t floats = frames;
+  for (std::size_t c = 0; c < written.size(); ++c) {
+    if (!written[c]) continue;
+    const std::size_t keys = c < baked.kept_keys.size() ? baked.kept_keys[c].size() : frames;
+    floats += keys * (static_cast<TrackPath>(c % 3) == TrackPath::rotation ? 4 : 3);
+  }
+  // Room for every key at once (the reduced clips' extra key times may still grow it), on huge
+  // pages even when small: a bake holds every clip's keys until its file is written, and a few
+  // hundred kilobytes faulted in 4 KiB at a time cost more than encoding them.
+  out.bytes.reserve(std::max(4 * floats, large_buffer_threshold));
+
+  const float time_min = baked.times.front(), time_max = baked.times.back();
+  const auto add_accessor = [&](const std::vector<float>& values, std::uint8_t width,
+                                bool times) {
+    EncodedClip::Accessor a;
+    a.byte_offset = out.bytes.size();
+    a.count = values.size() / width;
+    a.width = width;
+    a.has_range = times;
+    a.min = time_min;
+    a.max = time_max;
+    append_floats(&out.bytes, values);
+    out.accessors.push_back(a);
+    return static_cast<int>(out.accessors.size() - 1);
   };
-
-  const Json time_min = float_array({baked.times.front()});
-  const Json time_max = float_array({baked.times.back()});
   // A reduced clip has one key-time accessor per distinct set of kept frames, made when a channel
   // first needs it; a full one shares the frame times.
-  const int input = baked.kept_keys.empty()
-                        ? add_accessor(baked.times, "SCALAR", frames, &time_min, &time_max)
-                        : -1;
+  const int input = baked.kept_keys.empty() ? add_accessor(baked.times, 1, true) : -1;
   std::map<std::vector<int>, int> reduced_inputs;
+  std::vector<float> values;  // one channel's, reused: a clip has hundreds
   const auto input_for = [&](const std::vector<int>& kept) {
     const auto found = reduced_inputs.find(kept);
     if (found != reduced_inputs.end()) return found->second;
-    std::vector<float> times;
-    times.reserve(kept.size());
-    for (int f : kept) times.push_back(baked.times[static_cast<std::size_t>(f)]);
-    const int accessor = add_accessor(times, "SCALAR", times.size(), &time_min, &time_max);
+    values.clear();
+    for (int f : kept) values.push_back(baked.times[static_cast<std::size_t>(f)]);
+    const int accessor = add_accessor(values, 1, true);
     reduced_inputs.emplace(kept, accessor);
     return accessor;
   };
-
-  Json channels = Json::array();
-  Json samplers = Json::array();
-  std::vector<float> values;  // one channel's, reused: a clip has hundreds
-  const auto add_channel = [&](std::size_t j, TrackPath path) {
-    const std::vector<int>* kept = baked.kept_keys.empty()
-                                       ? nullptr
-                                       : &baked.kept_keys[j * 3 + static_cast<std::size_t>(path)];
+  for (std::size_t c = 0; c < written.size(); ++c) {
+    if (!written[c]) continue;
+    const std::size_t j = c / 3;
+    const auto path = static_cast<TrackPath>(c % 3);
+    const std::vector<int>* kept = baked.kept_keys.empty() ? nullptr : &baked.kept_keys[c];
     const std::size_t keys = kept ? kept->size() : frames;
     values.clear();
     values.reserve(keys * 4);
@@ -1712,33 +1731,48 @@ Json bake_animation(const Reporter& report, const std::string& element, const Gl
         values.insert(values.end(), {q.x(), q.y(), q.z(), q.w()});
       }
     }
-    const int output =
-        add_accessor(values, path == TrackPath::rotation ? "VEC4" : "VEC3", keys, nullptr, nullptr);
+    EncodedClip::Channel channel;
+    channel.output = add_accessor(values, path == TrackPath::rotation ? 4 : 3, false);
+    channel.input = kept ? input_for(*kept) : input;
+    channel.node = skeleton.gltf_node[j];
+    channel.path = path;
+    out.channels.push_back(channel);
+  }
+  return out;
+}
+
+// The animation JSON of an encoded clip whose accessors are appended to `accessors`, its bytes
+// placed `byte_offset` bytes into the buffer view `view`.
+Json animation_json(const EncodedClip& clip, int view, std::size_t byte_offset, Json* accessors) {
+  const int base = static_cast<int>(accessors->size());
+  for (const EncodedClip::Accessor& a : clip.accessors) {
+    Json accessor = Json::object();
+    accessor["bufferView"] = view;
+    if (byte_offset + a.byte_offset > 0) accessor["byteOffset"] = byte_offset + a.byte_offset;
+    accessor["componentType"] = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    accessor["count"] = a.count;
+    accessor["type"] = a.width == 1 ? "SCALAR" : a.width == 3 ? "VEC3" : "VEC4";
+    if (a.has_range) {
+      accessor["min"] = float_array({a.min});
+      accessor["max"] = float_array({a.max});
+    }
+    accessors->push_back(std::move(accessor));
+  }
+  Json channels = Json::array();
+  Json samplers = Json::array();
+  for (const EncodedClip::Channel& c : clip.channels) {
     Json sampler = Json::object();
-    sampler["input"] = kept ? input_for(*kept) : input;
+    sampler["input"] = base + c.input;
     sampler["interpolation"] = "LINEAR";
-    sampler["output"] = output;
+    sampler["output"] = base + c.output;
     samplers.push_back(std::move(sampler));
     Json channel = Json::object();
     channel["sampler"] = samplers.size() - 1;
-    channel["target"] = Json::object({{"node", skeleton.gltf_node[j]}, {"path", to_string(path)}});
+    channel["target"] = Json::object({{"node", c.node}, {"path", to_string(c.path)}});
     channels.push_back(std::move(channel));
-    animated_nodes->insert(skeleton.gltf_node[j]);
-  };
-
-  for (std::size_t j = 0; j < joints; ++j) {
-    const int node = skeleton.gltf_node[j];
-    if (node < 0 || static_cast<std::size_t>(node) >= node_count) {
-      report.fail(element, "skeleton joint " + std::to_string(j) + " names node " +
-                               std::to_string(node) + ", which the document does not have");
-    }
   }
-  for (std::size_t c = 0; c < written.size(); ++c) {
-    if (written[c]) add_channel(c / 3, static_cast<TrackPath>(c % 3));
-  }
-
   Json animation = Json::object();
-  if (!baked.name.empty()) animation["name"] = baked.name;
+  if (!clip.name.empty()) animation["name"] = clip.name;
   animation["channels"] = std::move(channels);
   animation["samplers"] = std::move(samplers);
   return animation;
@@ -1752,9 +1786,9 @@ fs::path temp_path(const fs::path& final_path) {
           std::to_string(temp_counter++));
 }
 
-// Writes bytes to `path`; on failure removes what it created.
-bool write_whole(const fs::path& path, const std::string& head, const OutputBytes& body,
-                 std::string* why) {
+// Writes `head`, then each of `parts`, to `path`; on failure removes what it created.
+bool write_whole(const fs::path& path, const std::string& head,
+                 std::span<const std::span<const unsigned char>> parts, std::string* why) {
   {
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     if (!out) {
@@ -1762,8 +1796,9 @@ bool write_whole(const fs::path& path, const std::string& head, const OutputByte
       return false;
     }
     out.write(head.data(), static_cast<std::streamsize>(head.size()));
-    out.write(reinterpret_cast<const char*>(body.data()),
-              static_cast<std::streamsize>(body.size()));
+    for (const auto part : parts)
+      out.write(reinterpret_cast<const char*>(part.data()),
+                static_cast<std::streamsize>(part.size()));
     out.close();
     if (!out) {
       *why = "write failed";
@@ -1779,7 +1814,7 @@ void put_u32(std::string* out, std::uint32_t v) {
   for (int b = 0; b < 4; ++b) out->push_back(static_cast<char>((v >> (8 * b)) & 0xFF));
 }
 
-void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::path& output) {
+void write(const GltfDocument& doc, std::span<const EncodedClip> clips, const fs::path& output) {
   const Reporter report(output.string());
   if (!doc.source) report.fail("", "the document has no glTF source to copy (not from load_gltf)");
   const GltfSource& source = *doc.source;
@@ -1856,30 +1891,15 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
   Json& animations = json["animations"];
   const std::size_t original_animations = animations.size();
   const int view = static_cast<int>(views.size());
-  // The baked keys go into `data` itself, after the source's buffers and images (each padded to 4
-  // bytes, so the view is aligned). Each clip's channels first, and room for all their keys at
-  // once: appended key by key into a buffer of their own, copied after, the bytes were moved
-  // again and again into fresh pages, a tenth of a bake's time.
+  // The clips' keys follow the source's buffers and images (each padded to 4 bytes, so the view is
+  // aligned), in one view. They are written from each clip's own bytes, not copied into `data`.
   const std::size_t view_start = data.size();
-  std::vector<std::vector<std::uint8_t>> written(clips.size());
   std::size_t baked_bytes = 0;
-  for (std::size_t c = 0; c < clips.size(); ++c) {
-    const BakedClip& clip = clips[c];
-    if (clip.skeleton < 0 || clip.skeleton >= static_cast<int>(doc.skeletons.size())) continue;
-    written[c] = written_channels(doc.skeletons[static_cast<std::size_t>(clip.skeleton)], clip);
-    baked_bytes += 4 * clip.times.size();
-    for (std::size_t k = 0; k < written[c].size(); ++k) {
-      if (!written[c][k]) continue;
-      const std::size_t keys = k < clip.kept_keys.size() ? clip.kept_keys[k].size() : clip.times.size();
-      baked_bytes += keys * (static_cast<TrackPath>(k % 3) == TrackPath::rotation ? 16 : 12);
-    }
-  }
-  data.reserve(view_start + baked_bytes + 4);
   std::set<int> replaced;
   std::set<int> animated_nodes;
   for (std::size_t c = 0; c < clips.size(); ++c) {
-    const BakedClip& clip = clips[c];
-    const std::string element = "clips[" + std::to_string(c) + "] (" + in_quotes(clip.name) + ")";
+    const EncodedClip& clip = clips[c];
+    const std::string element = clip_element(c, clip.name);
     if (clip.replaces < -1 || clip.replaces >= static_cast<int>(original_animations)) {
       report.fail(element + ".replaces", std::to_string(clip.replaces) + " out of range (" +
                                              std::to_string(original_animations) + " animations)");
@@ -1888,19 +1908,23 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
       report.fail(element + ".replaces",
                   "animation " + std::to_string(clip.replaces) + " is replaced twice");
     }
-    Json animation = bake_animation(report, element, doc, clip, written[c], view,
-                                    view_start, &json["accessors"], &data, &animated_nodes);
+    if (clip.bytes.size() % 4 != 0) report.fail(element, "keys not a whole number of floats");
+    Json animation = animation_json(clip, view, baked_bytes, &json["accessors"]);
+    baked_bytes += clip.bytes.size();
+    for (const EncodedClip::Channel& channel : clip.channels) animated_nodes.insert(channel.node);
     if (clip.replaces >= 0) {
       animations[static_cast<std::size_t>(clip.replaces)] = std::move(animation);
     } else {
       animations.push_back(std::move(animation));
     }
   }
-  if (data.size() > view_start) {
-    views.push_back(Json::object(
-        {{"buffer", 0}, {"byteOffset", view_start}, {"byteLength", data.size() - view_start}}));
-    while (data.size() % 4 != 0) data.push_back(0);
+  if (baked_bytes > 0) {
+    views.push_back(
+        Json::object({{"buffer", 0}, {"byteOffset", view_start}, {"byteLength", baked_bytes}}));
   }
+  const std::size_t data_size = view_start + baked_bytes;
+  std::vector<std::span<const unsigned char>> parts{{data.data(), data.size()}};
+  for (const EncodedClip& clip : clips) parts.emplace_back(clip.bytes.data(), clip.bytes.size());
   // Erasing shifts the keys after the erased one: `views` and `animations` are not used after.
   const bool no_animations = animations.empty(), no_views = views.empty();
   if (no_animations) json.erase("animations");
@@ -1922,11 +1946,11 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
     object["scale"] = float_array({t.scale.x(), t.scale.y(), t.scale.z()});
   }
 
-  if (!data.empty()) {
+  if (data_size > 0) {
     Json buffer =
         json.contains("buffers") && !json["buffers"].empty() ? json["buffers"][0] : Json::object();
     buffer.erase("uri");
-    buffer["byteLength"] = data.size();
+    buffer["byteLength"] = data_size;
     if (!binary) buffer["uri"] = percent_encode(bin_path.filename().string());
     json["buffers"] = Json::array({std::move(buffer)});
   } else {
@@ -1944,7 +1968,7 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
   if (binary) {
     while (text.size() % 4 != 0) text += ' ';
     std::string head;
-    const std::size_t total = 12 + 8 + text.size() + (data.empty() ? 0 : 8 + data.size());
+    const std::size_t total = 12 + 8 + text.size() + (data_size == 0 ? 0 : 8 + data_size);
     if (total > std::numeric_limits<std::uint32_t>::max())
       report.fail("", "GLB would exceed 4 GiB");
     put_u32(&head, kGlbMagic);
@@ -1953,12 +1977,12 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
     put_u32(&head, static_cast<std::uint32_t>(text.size()));
     put_u32(&head, kChunkJson);
     head += text;
-    if (!data.empty()) {
-      put_u32(&head, static_cast<std::uint32_t>(data.size()));
+    if (data_size > 0) {
+      put_u32(&head, static_cast<std::uint32_t>(data_size));
       put_u32(&head, kChunkBin);
     }
     const fs::path temp = temp_path(output);
-    if (!write_whole(temp, head, data, &why)) report.fail("", "cannot write: " + why);
+    if (!write_whole(temp, head, parts, &why)) report.fail("", "cannot write: " + why);
     fs::rename(temp, output, ec);
     if (ec) {
       fs::remove(temp, ec);
@@ -1969,8 +1993,8 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
 
   const fs::path temp_bin = temp_path(bin_path);
   const fs::path temp_json = temp_path(output);
-  const bool has_bin = !data.empty();
-  if (has_bin && !write_whole(temp_bin, "", data, &why)) report.fail("", "cannot write: " + why);
+  const bool has_bin = data_size > 0;
+  if (has_bin && !write_whole(temp_bin, "", parts, &why)) report.fail("", "cannot write: " + why);
   if (!write_whole(temp_json, text, {}, &why)) {
     fs::remove(temp_bin, ec);
     report.fail("", "cannot write: " + why);
@@ -2058,10 +2082,38 @@ Result<int> GltfDocument::find_clip(const std::string& name_or_index) const {
   return find_by_name(*this, names, name_or_index, "clip");
 }
 
-Status write_gltf(const GltfDocument& document, std::span<const BakedClip> clips,
+Result<EncodedClip> encode_clip(const GltfDocument& document, const BakedClip& baked,
+                                const fs::path& output, std::size_t index) {
+  try {
+    return encode(Reporter(output.string()), clip_element(index, baked.name), document, baked);
+  } catch (const Failure& failure) {
+    return Error{failure.message};
+  } catch (const std::exception& e) {
+    return Error{one_line(output.string() + ": " + e.what())};
+  }
+}
+
+Status write_gltf(const GltfDocument& document, std::span<const EncodedClip> clips,
                   const fs::path& output) {
   try {
     write(document, clips, output);
+    return Ok{};
+  } catch (const Failure& failure) {
+    return Error{failure.message};
+  } catch (const std::exception& e) {
+    return Error{one_line(output.string() + ": " + e.what())};
+  }
+}
+
+Status write_gltf(const GltfDocument& document, std::span<const BakedClip> clips,
+                  const fs::path& output) {
+  try {
+    std::vector<EncodedClip> encoded;
+    encoded.reserve(clips.size());
+    const Reporter report(output.string());
+    for (std::size_t c = 0; c < clips.size(); ++c)
+      encoded.push_back(encode(report, clip_element(c, clips[c].name), document, clips[c]));
+    write(document, encoded, output);
     return Ok{};
   } catch (const Failure& failure) {
     return Error{failure.message};

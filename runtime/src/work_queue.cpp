@@ -51,8 +51,11 @@ void WorkQueue::work() {
       stopped_ = true;
     }
     // Idle workers wait for a push or for the last running task: either may end the run.
+    const bool done = stopped_ || (heap_.empty() && running_ == 0);
     if (stopped_ || running_ == 0) ready_.notify_all();
-    changed_.notify_one();
+    // Without progress to draw the caller sleeps until the end: a wake-up per task cost a
+    // context switch on a core that a worker needed.
+    if (watched_ || done) changed_.notify_one();
   }
 }
 
@@ -61,6 +64,7 @@ void WorkQueue::run(int threads, const std::function<void()>& on_wait, double in
     std::lock_guard lock(mutex_);
     stopped_ = false;
     exception_ = nullptr;
+    watched_ = static_cast<bool>(on_wait);
   }
   {
     std::vector<std::jthread> pool;
@@ -79,7 +83,11 @@ void WorkQueue::run(int threads, const std::function<void()>& on_wait, double in
         lock.lock();
       }
       if (done) break;
-      changed_.wait_for(lock, interval, [&] { return finished_ != seen; });
+      if (on_wait) {
+        changed_.wait_for(lock, interval, [&] { return finished_ != seen; });
+      } else {
+        changed_.wait(lock, [&] { return stopped_ || (heap_.empty() && running_ == 0); });
+      }
       seen = finished_;
     }
   }  // the pool joins here

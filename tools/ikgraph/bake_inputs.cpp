@@ -17,6 +17,7 @@
 #include "ikg/graph/bake_clips.h"
 #include "ikg/graph/baker.h"
 #include "ikg/runtime/exr.h"
+#include "ikg/runtime/gltf.h"
 #include "ikg/runtime/work_queue.h"
 #include "progress.h"
 #include "quality_report.h"
@@ -106,6 +107,7 @@ std::vector<std::pair<fs::path, std::string>> files_read_by(const GraphFile& gra
 struct ClipBake {
   int index = 0;  // in the input's clips
   BakedTask baked;
+  std::optional<EncodedClip> encoded;  // its glTF animation
   std::optional<MeasuredBake> measured;
   float fps = 0.0f;  // the texture's rate
   nlohmann::ordered_json report;
@@ -289,6 +291,13 @@ void bake_clip(Pipeline& p, std::size_t i, std::size_t k) {
       c.lines += quality_table(m->report, job.target_skeleton());
       c.measured = std::move(*m);
     }
+    // Encoded here, on every core: encoding was most of writing a file of many clips. Unless a
+    // texture or a page still needs them, the frames are freed, and the next clip's bake reuses
+    // their memory instead of faulting in fresh pages (a third of an --all-clips bake's CPU).
+    auto encoded = encode_clip(job.document, result.clip, o.output, k);
+    if (!encoded) return encoded.error();
+    c.encoded = std::move(*encoded);
+    if (o.exr.empty() && o.html.empty()) LargeVector<Transform>().swap(result.clip.frames);
     c.baked = BakedTask{std::move(graph), std::move(result)};
     return Ok{};
   };
@@ -323,10 +332,14 @@ void write(Pipeline& p, std::size_t i) {
         return Error{e.string() +
                      ": the animation texture would overwrite another file of this bake"};
     std::vector<BakedClip> baked;
-    for (ClipBake& c : in.clips) baked.push_back(std::move(c.baked.result.clip));
-    for (ClipBake& c : in.clips) in.lines += c.lines;
+    std::vector<EncodedClip> encoded;
+    for (ClipBake& c : in.clips) {
+      baked.push_back(std::move(c.baked.result.clip));
+      encoded.push_back(std::move(*c.encoded));
+      in.lines += c.lines;
+    }
 
-    if (auto written = write_gltf(job.document, baked, o.output); !written) return written;
+    if (auto written = write_gltf(job.document, encoded, o.output); !written) return written;
     in.written.emplace_back(o.output);
     if (fs::path(o.output).extension() == ".gltf")  // and its buffer, beside it
       in.written.push_back(fs::path(o.output).replace_extension(".bin"));

@@ -55,6 +55,35 @@ struct BakedClip {
   std::vector<std::vector<int>> kept_keys;
 };
 
+// A baked clip as the glTF animation write_gltf writes for it: its keys as little-endian floats and
+// the accessors, samplers and channels that read them. Encoding is most of writing a clip, and it
+// needs only the clip: a bake encodes each clip on the thread that baked it (and can free its
+// frames), so that writing a file of many clips is only assembling their bytes.
+struct EncodedClip {
+  struct Accessor {
+    std::size_t byte_offset = 0;  // in `bytes`
+    std::size_t count = 0;        // elements
+    std::uint8_t width = 1;       // floats per element: 1 (key times), 3 or 4
+    bool has_range = false;       // key times: min and max, as glTF requires of sampler inputs
+    float min = 0.0f, max = 0.0f;
+  };
+  struct Channel {
+    int input = 0, output = 0;  // indices into `accessors`
+    int node = -1;              // glTF node
+    TrackPath path = TrackPath::rotation;
+  };
+  std::string name;
+  int replaces = -1;  // as BakedClip::replaces
+  std::vector<Accessor> accessors;
+  std::vector<Channel> channels;  // LINEAR samplers, one per channel, in this order
+  LargeVector<unsigned char> bytes;  // a multiple of 4 bytes
+};
+
+// Encodes `baked` as write_gltf writes it. Errors name `output`, the file it is for, and the clip
+// as clips[index] (a clip whose frames, times, kept keys or skeleton do not fit the document).
+Result<EncodedClip> encode_clip(const GltfDocument& document, const BakedClip& baked,
+                                const std::filesystem::path& output, std::size_t index);
+
 // The channels write_gltf writes for `baked` (on `skeleton`, the document's skeleton it names), at
 // [joint * 3 + path]: 1 when written. Empty when frames does not hold times × joints transforms.
 std::vector<std::uint8_t> written_channels(const Skeleton& skeleton, const BakedClip& baked);
@@ -67,6 +96,9 @@ std::size_t written_key_count(const Skeleton& skeleton, const BakedClip& baked);
 // else (meshes, skins, materials, images, extensions, extras). .glb or .gltf (+ .bin beside it)
 // by the output's extension. Writes to a temporary file renamed into place.
 Status write_gltf(const GltfDocument& document, std::span<const BakedClip> clips,
+                  const std::filesystem::path& output);
+// The same from clips encoded before (encode_clip, with this `output`): the same bytes.
+Status write_gltf(const GltfDocument& document, std::span<const EncodedClip> clips,
                   const std::filesystem::path& output);
 
 }  // namespace ikg

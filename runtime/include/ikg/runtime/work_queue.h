@@ -50,6 +50,7 @@ class WorkQueue {
   std::size_t running_ = 0;
   std::size_t finished_ = 0;
   bool stopped_ = false;
+  bool watched_ = false;  // run() was given on_wait: wake it after every task
   std::exception_ptr exception_;
 };
 
