@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "html_report.h"
@@ -593,4 +594,115 @@ TEST_CASE("html report renders in headless Chromium with its plots", "[tools][ht
   CHECK(count(dom, "<polyline class=\"baked\"") >= 4);
   CHECK(count(dom, "<rect class=\"contact\"") >= 2);
   CHECK(count(dom, "class=\"stick baked\"") == 10);
+}
+
+namespace {
+
+// `s` and `m` with every length `factor` times larger; with `armature`, under a root scaled by
+// 1 / factor instead, so that model space is unchanged (a rig in cm under a 0.01 armature).
+std::pair<Skeleton, Motion> scaled(const Skeleton& s, const Motion& m, float factor,
+                                   bool armature) {
+  Skeleton out = s;
+  Motion motion = m;
+  const auto scale = [&](Transform& t, int joint) {
+    if (joint != 0) t.translation *= factor;
+    if (joint == 0 && armature) t.scale = Vec3::Constant(1.0f / factor);
+    if (joint == 0 && !armature) t.translation *= factor;
+  };
+  for (int j = 0; j < s.joint_count(); ++j) scale(out.rest[j], j);
+  for (std::size_t i = 0; i < motion.frames.size(); ++i)
+    scale(motion.frames[i], static_cast<int>(i % s.joint_count()));
+  return {out, motion};
+}
+
+// The text of a table row's source and baked values, e.g. "14.00 mm".
+std::pair<std::string, std::string> row(const std::string& table, const std::string& label) {
+  const std::size_t at = table.find("  " + label + " ");
+  if (at == std::string::npos) return {};
+  const std::string line = table.substr(at, table.find('\n', at) - at);
+  // Columns: label (30), source (16), baked (16), right-aligned.
+  const auto trim = [](std::string t) { return t.substr(t.find_first_not_of(' ')); };
+  return {trim(line.substr(33, 16)), trim(line.substr(50, 16))};
+}
+
+}  // namespace
+
+TEST_CASE("quality table: millimetres for a model in metres, model units for a larger one",
+          "[tools][quality]") {
+  const Skeleton s = two_feet();
+  const Motion source = step_in_place(s, 0.001f), baked = step_in_place(s, 0.0002f);
+  const std::string metres = cli::quality_table(measure(s, source, baked), s);
+  INFO(metres);
+  CHECK(cli::report_units(s).metres);
+  CHECK(row(metres, "skate, total").first == "14.00 mm");  // 1 mm per step, 14 steps
+  CHECK(row(metres, "skate, total").second == "2.80 mm");
+  CHECK(metres.find("units") == std::string::npos);
+  CHECK(metres.find(" m/s source") != std::string::npos);
+
+  SECTION("the same rig in cm under a 0.01 armature: model space in metres, the same table") {
+    const auto [a, motion] = scaled(s, source, 100.0f, true);
+    const Motion baked_motion = scaled(s, baked, 100.0f, true).second;
+    CHECK(cli::report_units(a).metres);
+    const std::string table = cli::quality_table(measure(a, motion, baked_motion), a);
+    INFO(table);
+    for (const char* label :
+         {"skate, total", "skate, max per contact", "penetration", "float while planted"})
+      CHECK(row(table, label) == row(metres, label));
+  }
+  SECTION("the rig modelled 100 times larger, no armature: lengths in model units, labelled") {
+    const auto [big, motion] = scaled(s, source, 100.0f, false);
+    const Motion baked_motion = scaled(s, baked, 100.0f, false).second;
+    const cli::ReportUnits units = cli::report_units(big);
+    CHECK_FALSE(units.metres);
+    CHECK(units.extent == Approx(100.0f * cli::report_units(s).extent).epsilon(1e-4));
+    const cli::QualityReport r = measure(big, motion, baked_motion);
+    const std::string table = cli::quality_table(r, big);
+    INFO(table);
+    CHECK(table.find(" mm") == std::string::npos);
+    CHECK(table.find(" m/s") == std::string::npos);
+    CHECK(table.find(" units/s source") != std::string::npos);
+    CHECK(table.find("lengths in model units") != std::string::npos);
+    char expected[32];
+    std::snprintf(expected, sizeof expected, "%.3f units", double(r.source.total_skate));
+    CHECK(row(table, "skate, total").first == expected);
+    CHECK(cli::quality_json(r, big)["length_units"] == "model units");
+    CHECK(cli::quality_json(measure(s, source, baked), s)["length_units"] == "m");
+  }
+}
+
+TEST_CASE("bake --report: the Fox (in cm) in model units, CesiumMan (in m) in mm",
+          "[tools][quality]") {
+  const auto fox = ikg::test::asset("Fox/Fox.glb");
+  const auto cesium = ikg::test::asset("CesiumMan/CesiumMan.glb");
+  if (!fox || !cesium) IKG_SKIP("the shared glTF assets (../shared/assets/gltf) are absent");
+  ikg::test::TempDir dir;
+  const std::string graphs = std::string(IKG_SOURCE_DIR) + "/samples/graphs/";
+  struct Case {
+    fs::path input;
+    std::string graph, clip, units;
+  };
+  for (const Case& c : {Case{*fox, "fox_foot_plant.json", "Walk", "units"},
+                        Case{*cesium, "cesiumman_foot_plant.json", "0", "mm"}}) {
+    INFO(c.graph);
+    const auto r =
+        run_ikgraph("bake " + shell_quoted(graphs + c.graph) + " --input " + shell_quoted(c.input) +
+                    " --clip " + c.clip + " --output " + shell_quoted(dir / "out.glb") +
+                    " --report " + shell_quoted(dir / "q.json"));
+    INFO(r.out << r.err);
+    REQUIRE(r.exit_code == 0);
+    const auto q =
+        nlohmann::json::parse(ikg::test::read_file(dir / "q.json"))["clips"][0]["quality"];
+    const auto [source, baked] = row(r.out, "skate, total");
+    REQUIRE(source.size() > c.units.size());
+    CHECK(source.substr(source.size() - c.units.size()) == c.units);
+    CHECK(baked.substr(baked.size() - c.units.size()) == c.units);
+    // The table shows the JSON's model-unit value, times 1000 for mm: the Fox's walk slides tens
+    // of cm (it printed 50029.81 mm for 50 cm), CesiumMan's tens of mm.
+    const double json_skate = q["source"]["total_skate"].get<double>();
+    const double shown = std::stod(source);
+    CHECK(shown == Approx(c.units == "mm" ? json_skate * 1000.0 : json_skate).margin(0.01));
+    CHECK(shown > 1.0);
+    CHECK(shown < 1000.0);
+    CHECK(q["length_units"] == (c.units == "mm" ? "m" : "model units"));
+  }
 }

@@ -167,7 +167,8 @@ std::string skate_chart(const std::string& id, const QualityReport& q, const Ske
   double hi = 0.0;
   for (std::size_t i = 0; i < n; ++i)
     hi = std::max({hi, double(q.source.contacts[i].skate), double(q.baked.contacts[i].skate)});
-  hi = std::max(hi * 1000.0 * 1.1, 1.0);  // millimetres
+  const ReportUnits units = report_units(skeleton);
+  hi = std::max(hi * units.table_scale * 1.1, 1.0);
   const double w = plot_width - left - right;
   s += "<rect class=\"frame\" x=\"" + num(left) + "\" y=\"" + num(top) + "\" width=\"" + num(w) +
        "\" height=\"" + num(h) + "\"/>\n";
@@ -180,7 +181,7 @@ std::string skate_chart(const std::string& id, const QualityReport& q, const Ske
          "\" y=\"" + num(y + 4) + "\" text-anchor=\"end\">" + tick_label(v, ystep) + "</text>\n";
   }
   s += "<text class=\"axis\" x=\"" + num(left - 4) + "\" y=\"" + num(top - 4) +
-       "\" text-anchor=\"end\">mm</text>\n";
+       "\" text-anchor=\"end\">" + units.length + "</text>\n";
   if (n == 0)
     s += "<text class=\"note\" x=\"" + num(left + 10) + "\" y=\"" + num(top + h / 2) +
          "\">no contacts</text>\n";
@@ -194,10 +195,11 @@ std::string skate_chart(const std::string& id, const QualityReport& q, const Ske
     s += "<g class=\"contact-bars\" data-foot=\"" + foot + "\">\n";
     for (const auto& [cls, v, x] :
          {std::tuple{"source", a.skate, cx - bar}, std::tuple{"baked", b.skate, cx}}) {
-      const double bh = v * 1000.0 / hi * h;
+      const double bh = v * units.table_scale / hi * h;
       s += std::string("<rect class=\"bar ") + cls + "\" x=\"" + num(x) + "\" y=\"" +
            num(top + h - bh) + "\" width=\"" + num(bar) + "\" height=\"" + num(bh) + "\"><title>" +
-           cls + ": " + fmt("%.2f", v * 1000.0) + " mm</title></rect>\n";
+           cls + ": " + fmt(units.metres ? "%.2f" : "%.3f", v * units.table_scale) + " " +
+           units.length + "</title></rect>\n";
     }
     s += "<text class=\"tick\" x=\"" + num(cx) + "\" y=\"" + num(top + h + 14) +
          "\" text-anchor=\"middle\">" + foot + "</text><text class=\"tick\" x=\"" + num(cx) +
@@ -306,13 +308,14 @@ std::string filmstrip(const std::string& id, const HtmlClip& clip, const Skeleto
 }
 
 std::string metrics_table(const QualityReport& q, const Skeleton& skeleton) {
+  const ReportUnits u = report_units(skeleton);
   std::string s =
       "<table class=\"metrics\"><tr><th>metric</th><th>source</th><th>baked</th></tr>\n";
   for (const MetricInfo& m : metric_list()) {
     const double a = *metric_value(q.source, m.name), b = *metric_value(q.baked, m.name);
     const std::string units = m.units;
     auto show = [&](double v) {
-      if (units == "m") return fmt("%.2f mm", v * 1000.0);
+      if (units == "m") return fmt(u.metres ? "%.2f " : "%.3f ", v * u.table_scale) + u.length;
       if (units == "rad") return fmt("%.2f&#176;", v * 180.0 / 3.14159265358979323846);
       if (units == "rad/s^2") return fmt("%.1f rad/s&#178;", v);
       if (std::string(m.name) == "contacts") return fmt("%.0f", v);
@@ -327,8 +330,9 @@ std::string metrics_table(const QualityReport& q, const Skeleton& skeleton) {
   for (const ReportFoot& f : q.feet) feet += (feet.empty() ? "" : ", ") + skeleton.names[f.ankle];
   s += "<p class=\"note\">Feet " + escape(feet.empty() ? std::string("none") : feet) + " (" +
        escape(q.feet_from) + "); contacts " + escape(q.contacts_from) + "; ground speed " +
-       fmt("%.3f", q.source_ground.velocity.norm()) + " m/s in the source, " +
-       fmt("%.3f", q.baked_ground.velocity.norm()) + " m/s baked (" + escape(q.velocity_from) +
+       fmt("%.3f", q.source_ground.velocity.norm()) + " " + u.speed + " in the source, " +
+       fmt("%.3f", q.baked_ground.velocity.norm()) + " " + u.speed + " baked (" +
+       escape(q.velocity_from) +
        "). Heights and speeds are of the contact point (the ankle) in the ground frame; float is " +
        "measured above the ankle's lowest height in the source.</p>\n";
   return s;
@@ -381,10 +385,11 @@ std::string html_report(const std::string& title, const Skeleton& skeleton,
           Series{name, &q.series[k].source_height, &q.series[k].baked_height, contacts});
       speed.push_back(Series{name, &q.series[k].source_speed, &q.series[k].baked_speed, contacts});
     }
-    s += line_plot("foot-height" + suffix, "Foot height above the ground", "cm", 100.0, c.times,
-                   height);
-    s += line_plot("foot-speed" + suffix, "Foot horizontal speed in the ground frame", "m/s", 1.0,
-                   c.times, speed);
+    const ReportUnits units = report_units(skeleton);
+    s += line_plot("foot-height" + suffix, "Foot height above the ground",
+                   units.metres ? "cm" : "units", units.metres ? 100.0 : 1.0, c.times, height);
+    s += line_plot("foot-speed" + suffix, "Foot horizontal speed in the ground frame", units.speed,
+                   1.0, c.times, speed);
     s += skate_chart("skate-per-contact" + suffix, q, skeleton);
     s += filmstrip("filmstrip" + suffix, c, skeleton);
     s += "</section>\n";

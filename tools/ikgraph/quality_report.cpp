@@ -194,9 +194,9 @@ std::string format(const char* f, double v) {
 }
 
 // A metric's value for the table, in the unit an animator reads it in.
-std::string table_value(const MetricInfo& m, double v) {
+std::string table_value(const MetricInfo& m, double v, const ReportUnits& u) {
   const std::string units = m.units;
-  if (units == "m") return format("%.2f mm", v * 1000.0);
+  if (units == "m") return format(u.metres ? "%.2f" : "%.3f", v * u.table_scale) + " " + u.length;
   if (units == "rad") return format("%.2f deg", v * 180.0 / 3.14159265358979323846);
   if (units == "rad/s^2") return format("%.1f rad/s2", v);
   if (std::string(m.name) == "max_bone_length_change") return format("%.3f %%", v * 100.0);
@@ -542,6 +542,26 @@ ojson quality_json(const QualityReport& r, const Skeleton& s) {
   ojson feet = ojson::array();
   for (std::size_t k = 0; k < r.feet.size(); ++k) {
     const ReportFoot& f = r.feet[k];
+ReportUnits report_units(const Skeleton& skeleton) {
+  ReportUnits u;
+  std::vector<Mat4> model(skeleton.joint_count());
+  local_to_model(skeleton, skeleton.rest, model);
+  Vec3 lo = Vec3::Constant(std::numeric_limits<float>::max()), hi = -lo;
+  for (const Mat4& m : model) {
+    const Vec3 p = m.block<3, 1>(0, 3);
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  u.extent = model.empty() || !(hi - lo).allFinite() ? 0.0f : (hi - lo).norm();
+  if (u.extent > ReportUnits::max_metres_extent) {
+    u.metres = false;
+    u.table_scale = 1.0;
+    u.length = "units";
+    u.speed = "units/s";
+  }
+  return u;
+}
+
     ojson foot = {{"ankle", joint_name(s, f.ankle)}};
     if (f.toe >= 0) foot["toe"] = joint_name(s, f.toe);
     if (f.leg.hip >= 0) foot["leg"] = {joint_name(s, f.leg.hip), joint_name(s, f.leg.knee)};
@@ -558,6 +578,7 @@ ojson quality_json(const QualityReport& r, const Skeleton& s) {
     if (const Heightfield* h = r.surface->grid()) {
       surface["width"] = h->width;
       surface["height"] = h->height;
+  j["length_units"] = report_units(s).metres ? "m" : "model units";
       surface["origin"] = {h->origin.x(), h->origin.y()};
       surface["size"] = {h->size.x(), h->size.y()};
       surface["scale"] = h->scale;
@@ -595,10 +616,14 @@ std::string quality_table(const QualityReport& r, const Skeleton& s) {
   for (const ReportFoot& f : r.feet) feet += (feet.empty() ? "" : ", ") + s.names[f.ankle];
   std::string out = "  feet " + (feet.empty() ? std::string("none") : feet) + " (" + r.feet_from +
                     "); " + std::to_string(r.contacts.size()) + " contacts (" + r.contacts_from +
-                    "); ground speed " + format("%.3f", r.source_ground.velocity.norm()) +
-                    " m/s source, " + format("%.3f", r.baked_ground.velocity.norm()) +
-                    " m/s baked" + (r.surface ? "; ground: " + r.ground_from : std::string()) +
-                    "\n";
+                    "); ground speed " + format("%.3f", r.source_ground.velocity.norm()) + " " +
+                    units.speed + " source, " + format("%.3f", r.baked_ground.velocity.norm()) +
+                    " " + units.speed + " baked" +
+                    (r.surface ? "; ground: " + r.ground_from : std::string()) + "\n";
+  if (!units.metres)
+    out += "  lengths in model units: the skeleton spans " + format("%.1f", units.extent) +
+           " units at rest, too large for metres\n";
+  const ReportUnits units = report_units(s);
   char line[160];
   std::snprintf(line, sizeof line, "  %-30s %16s %16s\n", "metric", "source", "baked");
   out += line;
@@ -610,8 +635,8 @@ std::string quality_table(const QualityReport& r, const Skeleton& s) {
       continue;
     if (name == "contacts" || name == "mean_target_error") continue;
     std::snprintf(line, sizeof line, "  %-30s %16s %16s\n", m.label,
-                  table_value(m, *metric_value(r.source, name)).c_str(),
-                  table_value(m, *metric_value(r.baked, name)).c_str());
+                  table_value(m, *metric_value(r.source, name), units).c_str(),
+                  table_value(m, *metric_value(r.baked, name), units).c_str());
     out += line;
   }
   return out;

@@ -105,10 +105,27 @@ std::optional<double> metric_value(const MotionMetrics& metrics, std::string_vie
 // The largest skate of one contact, metres (0 without contacts).
 float max_contact_skate(const MotionMetrics& metrics);
 
-// {"feet_from", "feet", "contacts", "ground", "source", "baked", ...}; joints by name.
+// The units a report shows lengths in. glTF's are metres, shown as millimetres; a skeleton whose
+// rest pose spans more than `max_metres_extent` model units would be a character taller than a
+// house in metres, so its model is taken to be in other units (the Fox is in cm) and lengths are
+// shown in model units, labelled so. A rig scaled to metres by an ancestor node (an armature at
+// 0.01 over joints in cm) is in metres: the skeleton holds every ancestor of the skin's joints.
+struct ReportUnits {
+  static constexpr float max_metres_extent = 20.0f;
+  bool metres = true;
+  float extent = 0.0f;        // the rest pose's joint bounding box diagonal, model units
+  double table_scale = 1000;  // the table's value per model unit
+  std::string length = "mm";  // the table's length label: "mm" or "units"
+  std::string speed = "m/s";  // "m/s" or "units/s"
+};
+ReportUnits report_units(const Skeleton& skeleton);
+
+// {"feet_from", "feet", "contacts", "ground", "source", "baked", ...}; joints by name; lengths in
+// model units, "length_units" says which ("m", or "model units" as report_units() judges).
 nlohmann::ordered_json quality_json(const QualityReport& report, const Skeleton& skeleton);
 
-// A few lines: metric, source, baked; preceded by a line on the feet, contacts and ground speed.
+// A few lines: metric, source, baked; preceded by a line on the feet, contacts and ground speed
+// (and on the units, when the model is not in metres).
 std::string quality_table(const QualityReport& report, const Skeleton& skeleton);
 
 }  // namespace ikg::cli
