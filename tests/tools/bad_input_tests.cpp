@@ -88,6 +88,30 @@ TEST_CASE("bake never writes over its graph file", "[tools][cli][bake]") {
   CHECK_FALSE(fs::exists(dir / "o.glb"));
 }
 
+TEST_CASE("bake's side files never take the name of a .gltf output's buffer",
+          "[tools][cli][bake]") {
+  // Found by fuzzing: -o out/o.gltf --exr out/o.bin (or --report, --html) exited 0, the texture
+  // written over the buffer the .gltf had just been given, so the baked file no longer loaded.
+  ikg::test::TempDir dir;
+  const std::string bake = "bake " +
+                           quoted(fs::path(IKG_SOURCE_DIR) / "samples/graphs/identity.json") +
+                           " --input " + quoted(ikg::test::sample_character()) + " --fps 5";
+  for (const std::string option : {"--exr", "--report", "--html"})
+    for (const std::string output : {"o.gltf", "o.GLTF"}) {
+      INFO(option << " " << output);
+      check_rejected(run_ikgraph(bake + " -o " + quoted(dir / output) + " " + option + " " +
+                                 quoted(dir / "o.bin")),
+                     option + ": ");
+      CHECK(fs::is_empty(dir.path()));
+    }
+  // The same names apart still bake, and the .gltf loads.
+  const auto r =
+      run_ikgraph(bake + " -o " + quoted(dir / "o.gltf") + " --exr " + quoted(dir / "t.bin"));
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(run_ikgraph("info " + quoted(dir / "o.gltf")).exit_code == 0);
+}
+
 TEST_CASE("a folder given as a graph or a spec is one line", "[tools][cli]") {
   ikg::test::TempDir dir;
   check_rejected(run_ikgraph("graph dot " + quoted(dir.path())), "not a regular file");
@@ -268,6 +292,49 @@ TEST_CASE("ikgraph test --update-snapshots replaces a snapshot whole, or fails",
   ikg::test::write_file(dir / "y.test.json", spec_text("", R"({"snapshot": "no/such/snap.json"})"));
   check_rejected(run_ikgraph("test " + quoted(dir / "y.test.json") + " --update-snapshots"),
                  "snap.json: cannot write the snapshot");
+}
+
+TEST_CASE("ikgraph test --update-snapshots never writes over a file the test reads",
+          "[tools][cli]") {
+  // Found by fuzzing: a snapshot path naming the spec, the input or the graph was rewritten as a
+  // snapshot (the walker became JSON, and every later run failed on it).
+  ikg::test::TempDir dir;
+  fs::copy_file(ikg::test::sample_character(), dir / "walker.glb");
+  fs::copy_file(std::string(IKG_SOURCE_DIR) + "/samples/graphs/identity.json", dir / "g.json");
+  // The terrain graph reads its heightfield, named relative to the graph's folder.
+  fs::create_directory(dir / "terrain");
+  fs::copy_file(ikg::test::sample_character().parent_path() / "terrain.exr",
+                dir / "terrain" / "h.exr");
+  std::string terrain = ikg::test::read_file(std::string(IKG_SOURCE_DIR) +
+                                             "/samples/graphs/walker_terrain_slope.json");
+  const auto at = terrain.find("../terrain.exr");
+  REQUIRE(at != std::string::npos);
+  ikg::test::write_file(dir / "h.json", terrain.replace(at, 14, "terrain/h.exr"));
+  const auto spec = [&](const std::string& graph, const std::string& snapshot) {
+    return "{\"ikgraph_test\": 1, \"input\": \"walker.glb\", \"graph\": \"" + graph +
+           "\", \"expect\": [{\"snapshot\": \"" + snapshot + "\"}]}";
+  };
+  for (const std::string snapshot : {"x.test.json", "walker.glb", "g.json", "./walker.glb"}) {
+    INFO(snapshot);
+    ikg::test::write_file(dir / "x.test.json", spec("g.json", snapshot));
+    const std::string before_walker = ikg::test::read_file(dir / "walker.glb");
+    const std::string before_spec = ikg::test::read_file(dir / "x.test.json");
+    const std::string before_graph = ikg::test::read_file(dir / "g.json");
+    check_rejected(run_ikgraph("test " + quoted(dir / "x.test.json") + " --update-snapshots"),
+                   "x.test.json: expect[0].snapshot");
+    CHECK(ikg::test::read_file(dir / "walker.glb") == before_walker);
+    CHECK(ikg::test::read_file(dir / "x.test.json") == before_spec);
+    CHECK(ikg::test::read_file(dir / "g.json") == before_graph);
+  }
+  const std::string heightfield = ikg::test::read_file(dir / "terrain" / "h.exr");
+  ikg::test::write_file(dir / "y.test.json", spec("h.json", "terrain/h.exr"));
+  const auto r = run_ikgraph("test " + quoted(dir / "y.test.json") + " --update-snapshots");
+  check_rejected(r, "nodes.plant.ground_heightfield");
+  CHECK(ikg::test::read_file(dir / "terrain" / "h.exr") == heightfield);
+  // A snapshot of its own is still written.
+  ikg::test::write_file(dir / "x.test.json", spec("g.json", "snap.json"));
+  CHECK(run_ikgraph("test " + quoted(dir / "x.test.json") + " --update-snapshots").exit_code == 0);
+  CHECK(ikg::test::read_file(dir / "snap.json").starts_with("{"));
 }
 
 TEST_CASE("ikgraph test: a damaged snapshot file is one line naming it", "[tools][cli]") {

@@ -85,23 +85,6 @@ Result<std::vector<fs::path>> exr_paths(const std::string& exr, bool all_clips,
   return paths;
 }
 
-// The files a graph reads by name (a heightfield, say): its string parameters that name an existing
-// file, resolved as the compiler resolves them, with the element that names each.
-std::vector<std::pair<fs::path, std::string>> files_read_by(const GraphFile& graph) {
-  std::vector<std::pair<fs::path, std::string>> files;
-  std::error_code ec;
-  for (const NodeSpec& node : graph.nodes)
-    for (const NodeField& field : node.fields) {
-      if (field.link) continue;
-      const auto value = nlohmann::json::parse(field.literal, nullptr, false);
-      if (!value.is_string() || value.get_ref<const std::string&>().empty()) continue;
-      fs::path p(value.get<std::string>());
-      if (p.is_relative() && !graph.folder.empty()) p = graph.folder / p;
-      if (fs::is_regular_file(p, ec)) files.emplace_back(p, "nodes." + node.id + "." + field.key);
-    }
-  return files;
-}
-
 // One clip of an input, from its bake to the lines and report entry it gives.
 struct ClipBake {
   int index = 0;  // in the input's clips

@@ -1,5 +1,6 @@
 #include "graph_job.h"
 
+#include <nlohmann/json.hpp>
 #include <optional>
 
 namespace ikg::cli {
@@ -61,6 +62,22 @@ Result<const NodeRegistry*> node_registry() {
   }
   if (error) return *error;
   return &registry;
+}
+
+std::vector<std::pair<std::filesystem::path, std::string>> files_read_by(const GraphFile& graph) {
+  std::vector<std::pair<std::filesystem::path, std::string>> files;
+  std::error_code ec;
+  for (const NodeSpec& node : graph.nodes)
+    for (const NodeField& field : node.fields) {
+      if (field.link) continue;
+      const auto value = nlohmann::json::parse(field.literal, nullptr, false);
+      if (!value.is_string() || value.get_ref<const std::string&>().empty()) continue;
+      std::filesystem::path p(value.get<std::string>());
+      if (p.is_relative() && !graph.folder.empty()) p = graph.folder / p;
+      if (std::filesystem::is_regular_file(p, ec))
+        files.emplace_back(p, "nodes." + node.id + "." + field.key);
+    }
+  return files;
 }
 
 }  // namespace ikg::cli

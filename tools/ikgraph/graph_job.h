@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ikg/graph/compiler.h"
@@ -32,6 +33,11 @@ struct GraphJob {
 Result<std::unique_ptr<GraphJob>> prepare_graph(const std::filesystem::path& graph_path,
                                                 const std::filesystem::path& input,
                                                 const std::string& skin);
+
+// The files a graph reads by name (a heightfield, say): its string parameters that name an existing
+// file, resolved as the compiler resolves them, with the element that names each. Commands that
+// write files refuse to write over these.
+std::vector<std::pair<std::filesystem::path, std::string>> files_read_by(const GraphFile& graph);
 
 // `--plugin PATH` values, set while parsing the command line.
 std::vector<std::filesystem::path>& plugin_paths();

@@ -2,8 +2,10 @@
 // graph over clips, on every core, and writes the result (glTF, and on request an animation
 // texture per clip). This file checks the options and plans each input's files; bake_inputs runs
 // the inputs.
+#include <cctype>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -79,14 +81,25 @@ void plan_side_files(std::vector<BakeCommandOptions>& per_input) {
   }
 }
 
+// The buffer write_gltf puts beside a .gltf output (any case of the extension): STEM.bin.
+std::optional<std::filesystem::path> gltf_buffer_path(const std::string& output) {
+  std::string extension = std::filesystem::path(output).extension().string();
+  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (extension != ".gltf") return std::nullopt;
+  return std::filesystem::path(output).replace_extension(".bin");
+}
+
 // --report and --html name files of their own: not a folder, not another file of this bake (any
 // input's output, report, page or animation texture base name).
 int check_report_paths(std::span<const BakeCommandOptions> per_input) {
   std::error_code ec;
   std::map<std::filesystem::path, std::string> claimed;  // planned file -> what writes it
   for (const BakeCommandOptions& o : per_input) {
-    const auto key = std::filesystem::weakly_canonical(o.output, ec);
-    claimed.emplace(key, "--output");
+    claimed.emplace(std::filesystem::weakly_canonical(o.output, ec), "--output");
+    // A .gltf output brings its buffer, STEM.bin beside it (write_gltf): a side file of that name
+    // would replace the buffer, leaving a .gltf that no longer loads.
+    if (const auto bin = gltf_buffer_path(o.output))
+      claimed.emplace(std::filesystem::weakly_canonical(*bin, ec), "--output");
   }
   for (const BakeCommandOptions& o : per_input)
     for (const auto& [option, path] : {std::pair{"--report", &o.report},

@@ -475,6 +475,18 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
       if (!path) return fail(path.error()), false;
       const json now = snapshot_json(skeleton, baked.clip);
       if (o.update_snapshots) {
+        // A snapshot path that names a file this test reads would replace it: the input is never
+        // modified, whatever the spec says.
+        std::vector<std::pair<fs::path, std::string>> read{
+            {fs::path(name), "the spec"}, {*input, "the input"}, {*graph, "the graph"}};
+        for (auto& [file, element] : files_read_by(job.graph_file))
+          read.emplace_back(file, "a file the graph reads (" + element + ")");
+        std::error_code same_ec;
+        for (const auto& [file, what] : read)
+          if (fs::equivalent(*path, file, same_ec))
+            return fail(Error{where + ".snapshot: " + path->string() + " is " + what +
+                              ", not a snapshot; not overwritten"}),
+                   false;
         if (Status written = write_file_atomically(*path, now.dump(1) + "\n", "the snapshot");
             !written)
           return fail(written.error()), false;
