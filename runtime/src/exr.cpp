@@ -1,8 +1,6 @@
 // OpenEXR animation textures and heightfields. The only file that includes OpenEXR headers.
 #include "ikg/runtime/exr.h"
 
-#include <unistd.h>
-
 #include <ImfChannelList.h>
 #include <ImfCompression.h>
 #include <ImfFloatAttribute.h>
@@ -17,12 +15,12 @@
 #include <ImfStringVectorAttribute.h>
 #include <ImfVecAttribute.h>
 
-#include <atomic>
 #include <cmath>
 #include <exception>
 #include <string>
 #include <system_error>
 
+#include "ikg/runtime/atomic_file.h"
 #include "ikg/runtime/forward_kinematics.h"
 
 namespace ikg {
@@ -47,19 +45,6 @@ constexpr const char* kHeightOffset = "ikg.heightfield.offset";
 // With several channels, the first of these present is the height.
 constexpr const char* kHeightChannels[3] = {"height", "Y", "R"};
 constexpr const char* kHeightWriteChannel = "Y";
-
-std::atomic<unsigned> temp_counter{0};
-
-fs::path temp_path(const fs::path& final_path) {
-  // Appended piecewise: GCC 12 warns (-Wrestrict, a false positive) on "." + string.
-  std::string name(1, '.');
-  name.append(final_path.filename().string());
-  name.append(".tmp-");
-  name.append(std::to_string(::getpid()));
-  name.push_back('-');
-  name.append(std::to_string(temp_counter++));
-  return final_path.parent_path() / name;
-}
 
 // OpenEXR's messages may span lines; the user gets one.
 std::string one_line(std::string text) {
@@ -120,7 +105,7 @@ Status write_animation_texture(const fs::path& path, const Skeleton& skeleton,
   std::error_code ec;
   const fs::path folder = path.parent_path().empty() ? fs::path(".") : path.parent_path();
   if (!fs::is_directory(folder, ec)) return fail(path, "cannot write: no folder " + folder.string());
-  const fs::path temp = temp_path(path);
+  PendingFile pending(path);
   try {
     Imf::Header header(width, frame_count);
     header.compression() = Imf::ZIP_COMPRESSION;
@@ -139,20 +124,13 @@ Status write_animation_texture(const fs::path& path, const Skeleton& skeleton,
     for (int c = 0; c < 4; ++c)
       buffer.insert(kChannels[c],
                     Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(texels.data() + c), x_stride, y_stride));
-    Imf::OutputFile file(temp.string().c_str(), header);
+    Imf::OutputFile file(pending.temp().string().c_str(), header);
     file.setFrameBuffer(buffer);
     file.writePixels(frame_count);
   } catch (const std::exception& e) {
-    fs::remove(temp, ec);
-    return fail(path, "cannot write: " + one_line(e.what()));
+    return pending.failed(one_line(e.what()));
   }
-  fs::rename(temp, path, ec);
-  if (ec) {
-    const std::string message = ec.message();
-    fs::remove(temp, ec);
-    return fail(path, "cannot rename the temporary file into place: " + message);
-  }
-  return Ok{};
+  return pending.commit();
 }
 
 Result<AnimationTexture> read_animation_texture(const fs::path& path) {
@@ -320,7 +298,7 @@ Status write_heightfield(const fs::path& path, const Heightfield& field) {
   std::error_code ec;
   const fs::path folder = path.parent_path().empty() ? fs::path(".") : path.parent_path();
   if (!fs::is_directory(folder, ec)) return fail(path, "cannot write: no folder " + folder.string());
-  const fs::path temp = temp_path(path);
+  PendingFile pending(path);
   try {
     Imf::Header header(field.width, field.height);
     header.compression() = Imf::ZIP_COMPRESSION;
@@ -336,20 +314,13 @@ Status write_heightfield(const fs::path& path, const Heightfield& field) {
     buffer.insert(kHeightWriteChannel,
                   Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(field.heights.data())),
                              x_stride, y_stride));
-    Imf::OutputFile file(temp.string().c_str(), header);
+    Imf::OutputFile file(pending.temp().string().c_str(), header);
     file.setFrameBuffer(buffer);
     file.writePixels(field.height);
   } catch (const std::exception& e) {
-    fs::remove(temp, ec);
-    return fail(path, "cannot write: " + one_line(e.what()));
+    return pending.failed(one_line(e.what()));
   }
-  fs::rename(temp, path, ec);
-  if (ec) {
-    const std::string message = ec.message();
-    fs::remove(temp, ec);
-    return fail(path, "cannot rename the temporary file into place: " + message);
-  }
-  return Ok{};
+  return pending.commit();
 }
 
 }  // namespace ikg

@@ -8,10 +8,8 @@
 #include "ikg/runtime/gltf.h"
 
 #include <tiny_gltf.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <bit>
 #include <cerrno>
 #include <cmath>
@@ -29,6 +27,8 @@
 #include <system_error>
 #include <utility>
 #include <vector>
+
+#include "ikg/runtime/atomic_file.h"
 
 namespace fs = std::filesystem;
 using Json = nlohmann::ordered_json;
@@ -1744,37 +1744,6 @@ Json bake_animation(const Reporter& report, const std::string& element, const Gl
   return animation;
 }
 
-std::atomic<unsigned> temp_counter{0};
-
-fs::path temp_path(const fs::path& final_path) {
-  return final_path.parent_path() /
-         ("." + final_path.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-          std::to_string(temp_counter++));
-}
-
-// Writes bytes to `path`; on failure removes what it created.
-bool write_whole(const fs::path& path, const std::string& head, const OutputBytes& body,
-                 std::string* why) {
-  {
-    std::ofstream out(path, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      *why = std::strerror(errno);
-      return false;
-    }
-    out.write(head.data(), static_cast<std::streamsize>(head.size()));
-    out.write(reinterpret_cast<const char*>(body.data()),
-              static_cast<std::streamsize>(body.size()));
-    out.close();
-    if (!out) {
-      *why = "write failed";
-      std::error_code ec;
-      fs::remove(path, ec);
-      return false;
-    }
-  }
-  return true;
-}
-
 void put_u32(std::string* out, std::uint32_t v) {
   for (int b = 0; b < 4; ++b) out->push_back(static_cast<char>((v >> (8 * b)) & 0xFF));
 }
@@ -1940,7 +1909,6 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
     report.fail("", std::string("cannot serialise the JSON: ") + e.what());
   }
 
-  std::string why;
   if (binary) {
     while (text.size() % 4 != 0) text += ' ';
     std::string head;
@@ -1957,39 +1925,28 @@ void write(const GltfDocument& doc, std::span<const BakedClip> clips, const fs::
       put_u32(&head, static_cast<std::uint32_t>(data.size()));
       put_u32(&head, kChunkBin);
     }
-    const fs::path temp = temp_path(output);
-    if (!write_whole(temp, head, data, &why)) report.fail("", "cannot write: " + why);
-    fs::rename(temp, output, ec);
-    if (ec) {
-      fs::remove(temp, ec);
-      report.fail("", "cannot rename the temporary file into place: " + ec.message());
-    }
+    const std::string_view body(reinterpret_cast<const char*>(data.data()), data.size());
+    if (Status written = write_file_atomically(output, {head, body}); !written)
+      throw Failure{written.error().message};
     return;
   }
 
-  const fs::path temp_bin = temp_path(bin_path);
-  const fs::path temp_json = temp_path(output);
+  // The .bin goes into place first, so that the .gltf never names a buffer that is not there.
   const bool has_bin = !data.empty();
-  if (has_bin && !write_whole(temp_bin, "", data, &why)) report.fail("", "cannot write: " + why);
-  if (!write_whole(temp_json, text, {}, &why)) {
-    fs::remove(temp_bin, ec);
-    report.fail("", "cannot write: " + why);
-  }
+  PendingFile bin(bin_path, "the buffer of " + output.filename().string());
+  PendingFile gltf(output);
   if (has_bin) {
-    fs::rename(temp_bin, bin_path, ec);
-    if (ec) {
-      const std::string message = ec.message();
-      fs::remove(temp_bin, ec);
-      fs::remove(temp_json, ec);
-      report.fail("", "cannot rename the temporary .bin into place: " + message);
-    }
+    if (Status written =
+            bin.write({std::string_view(reinterpret_cast<const char*>(data.data()), data.size())});
+        !written)
+      throw Failure{written.error().message};
   }
-  fs::rename(temp_json, output, ec);
-  if (ec) {
-    const std::string message = ec.message();
-    fs::remove(temp_json, ec);
+  if (Status written = gltf.write({text}); !written) throw Failure{written.error().message};
+  if (has_bin)
+    if (Status moved = bin.commit(); !moved) throw Failure{moved.error().message};
+  if (Status moved = gltf.commit(); !moved) {
     if (has_bin) fs::remove(bin_path, ec);
-    report.fail("", "cannot rename the temporary file into place: " + message);
+    throw Failure{moved.error().message};
   }
 }
 

@@ -1,15 +1,11 @@
 #include "cli.h"
 
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
-#include <fstream>
+
+#include "ikg/runtime/atomic_file.h"
 
 namespace ikg::cli {
 
@@ -44,32 +40,7 @@ Status check_fps(const char* option, float fps) {
 
 Status write_file_atomically(const std::filesystem::path& path, std::string_view bytes,
                              std::string_view what) {
-  namespace fs = std::filesystem;
-  // Hidden and unique to this process, so that it clashes with no user file and no other writer.
-  static std::atomic<unsigned> counter{0};
-  std::string name(1, '.');
-  name.append(path.filename().string());
-  name.append(".tmp-");
-  name.append(std::to_string(::getpid()));
-  name.push_back('-');
-  name.append(std::to_string(counter++));
-  const fs::path temp = path.parent_path() / name;
-  const auto failed = [&](const std::string& why) -> Status {
-    std::error_code ec;
-    fs::remove(temp, ec);
-    return Error{path.string() + ": cannot write " + std::string(what) + " (" + why + ")"};
-  };
-  {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    if (!out) return failed(std::strerror(errno));
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.close();
-    if (!out) return failed("write failed");
-  }
-  std::error_code ec;
-  fs::rename(temp, path, ec);
-  if (ec) return failed(ec.message());
-  return Ok{};
+  return ikg::write_file_atomically(path, {bytes}, std::string(what));
 }
 
 Result<std::vector<float>> parse_times(const std::string& text) {

@@ -53,9 +53,8 @@ inline constexpr float max_fps = 1000.0f;
 // (CLI::Option::count()), and never takes a bad value as that default.
 Status check_fps(const char* option, float fps);
 
-// Writes `bytes` to a temporary file beside `path` and renames it into place, so that a crash or a
-// full disk leaves the previous file (or none), never a torn one. The error names `path` and
-// `what` ("the snapshot", "the report").
+// ikg::write_file_atomically for one string: the previous file (or none) stays on failure, never a
+// torn one. The error names `path` and `what` ("the snapshot", "the report").
 Status write_file_atomically(const std::filesystem::path& path, std::string_view bytes,
                              std::string_view what);
 
