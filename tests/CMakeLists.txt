@@ -4,7 +4,8 @@ include(Catch)
 # Where the shared glTF sample assets live; tests that need them skip with a message when absent.
 set(IKG_ASSETS_DIR "${PROJECT_SOURCE_DIR}/../shared/assets/gltf" CACHE PATH "glTF sample assets")
 
-add_library(ikg_test_support STATIC support/test_main.cpp support/test_support.cpp)
+add_library(ikg_test_support STATIC support/test_main.cpp support/test_support.cpp
+  support/walker_inputs.cpp)
 target_include_directories(ikg_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ikg_test_support PUBLIC Catch2::Catch2 ikg::runtime)
 target_compile_definitions(ikg_test_support PUBLIC

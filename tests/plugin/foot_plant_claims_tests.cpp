@@ -79,32 +79,6 @@ float angle_between(const Quat& a, const Quat& b) {
   return static_cast<float>(a.angularDistance(b));
 }
 
-// The walker with its root held at the origin (its stance feet slide backwards at walking speed,
-// and the clip loops), baked to a file and read back, as an in-place clip comes from a DCC tool.
-const Walker& in_place() {
-  static const Walker w = [] {
-    const Walker& source = test::walker();
-    const CompiledGraphPtr hold = test::compile_ok(R"({"ikgraph": 1, "nodes": {
-        "clip": {"type": "SampleClip", "clip": "Walk"},
-        "hold": {"type": "ModifyBone", "pose": "@clip", "bone": "root", "translation_mode": "replace",
-                 "translation": [0, 0, 0], "rotation_mode": "ignore"},
-        "out": {"type": "OutputPose", "pose": "@hold"}}})",
-                                                   source.skeleton, source.clips);
-    BakeResult r = bake_at(hold, source);
-    r.clip.name = "Walk";
-    r.clip.replaces = 0;
-    r.clip.source_clip = &source.doc.clips[0];
-    static test::TempDir dir("ikg_claims_in_place");
-    REQUIRE(write_gltf(source.doc, std::span<const BakedClip>(&r.clip, 1), dir / "in_place.glb"));
-    auto doc = load_gltf(dir / "in_place.glb");
-    REQUIRE(doc);
-    Walker out{*doc, doc->skeletons[0], {}};
-    out.clips.push_back(bind(doc->clips[0], out.skeleton));
-    return out;
-  }();
-  return w;
-}
-
 const char* const ankles[] = {"foot_l", "foot_r"};
 
 }  // namespace
@@ -156,7 +130,7 @@ TEST_CASE("FootPlant: plant_at mean holds each foot at its contact's mean positi
 // the model space, so planted feet stand still there and root motion adds no travel.
 TEST_CASE("FootPlant: ground_motion given or none replaces the estimated ground velocity",
           "[plugin][foot_plant]") {
-  const Walker& w = in_place();
+  const Walker& w = test::in_place_walker();
   const Skeleton& s = w.skeleton;
   const Vec3 given(0.0f, 0.0f, -0.5f);  // the estimate is about -0.87 m/s along z
   struct Case {
@@ -322,8 +296,8 @@ TEST_CASE("FootPlant and FootContacts: the plant weight eases in and out over bl
 // 0.68 m/s, against 0.87 m/s from both feet.)
 TEST_CASE("FootContacts: detected contacts, weight and planted point agree with FootPlant's",
           "[plugin][foot_plant]") {
-  for (const Walker* w : {&test::walker(), &in_place()}) {
-    const bool moving = w == &in_place();
+  for (const Walker* w : {&test::walker(), &test::in_place_walker()}) {
+    const bool moving = w == &test::in_place_walker();
     INFO((moving ? "in place" : "root motion"));
     const CompiledGraphPtr g = test::compile_ok(
         R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip", "clip": "Walk"},
@@ -367,7 +341,7 @@ TEST_CASE("FootContacts: detected contacts, weight and planted point agree with 
 // are one pose), in both output modes.
 TEST_CASE("FootPlant: a contact over the seam of an in-place loop is one, and the bake loops",
           "[plugin][foot_plant]") {
-  const Walker& w = in_place();
+  const Walker& w = test::in_place_walker();
   const Skeleton& s = w.skeleton;
   for (const char* mode : {"in_place", "root_motion"}) {
     INFO(mode);

@@ -20,6 +20,7 @@ namespace ikg {
 namespace {
 
 using test::ik_registry;
+using test::in_place_walker;
 using test::walker;
 using test::Walker;
 
@@ -33,32 +34,6 @@ std::string graph_text(const std::string& before, const std::string& plant_field
          R"(", "feet": [{"bone": "foot_l", "toe": "toe_l"}, {"bone": "foot_r", "toe": "toe_r"}])" +
          (plant_fields.empty() ? "" : ", " + plant_fields) + R"(},
       "out": {"type": "OutputPose", "pose": "@plant"}}})";
-}
-
-// The walker held in place (its root's travel removed, so the stance feet slide backwards),
-// baked to a file and read back: FootPlant plans from the clip itself.
-const Walker& in_place_walker() {
-  static const Walker w = [] {
-    const Walker& source = walker();
-    const CompiledGraphPtr hold = test::compile_ok(R"({"ikgraph": 1, "nodes": {
-        "clip": {"type": "SampleClip", "clip": "Walk"},
-        "hold": {"type": "ModifyBone", "pose": "@clip", "bone": "root", "translation_mode": "replace",
-                 "translation": [0, 0, 0], "rotation_mode": "ignore"},
-        "out": {"type": "OutputPose", "pose": "@hold"}}})",
-                                                   source.skeleton, source.clips);
-    BakeResult r = bake(hold, source.clips[0], BakeOptions{.fps = 30.0f});
-    r.clip.name = "Walk";
-    r.clip.replaces = 0;
-    r.clip.source_clip = &source.doc.clips[0];
-    static test::TempDir dir("ikg_in_place");
-    REQUIRE(write_gltf(source.doc, std::span<const BakedClip>(&r.clip, 1), dir / "in_place.glb"));
-    auto doc = load_gltf(dir / "in_place.glb");
-    REQUIRE(doc);
-    Walker out{*doc, doc->skeletons[0], {}};
-    out.clips.push_back(bind(doc->clips[0], out.skeleton));
-    return out;
-  }();
-  return w;
 }
 
 const OutputTrace& trace(const BakeResult& r, const CompiledGraphPtr& g, const std::string& pin) {

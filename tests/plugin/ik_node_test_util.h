@@ -9,6 +9,7 @@
 #include "ikg/ik/nodes.h"
 #include "ikg/runtime/gltf.h"
 #include "support/test_support.h"
+#include "support/walker_inputs.h"
 
 namespace ikg::test {
 
@@ -31,15 +32,25 @@ struct Walker {
   std::vector<Clip> clips;
 };
 
+// A walker file (the bundled one or one baked from it) with its first clip bound.
+inline Walker load_walker(const std::filesystem::path& file) {
+  auto doc = load_gltf(file);
+  REQUIRE(doc);
+  Walker out{*doc, doc->skeletons[0], {}};
+  out.clips.push_back(bind(doc->clips[0], out.skeleton));
+  return out;
+}
+
 // Loaded once per test program.
 inline const Walker& walker() {
-  static const Walker w = [] {
-    auto doc = load_gltf(sample_character());
-    REQUIRE(doc);
-    Walker out{*doc, doc->skeletons[0], {}};
-    out.clips.push_back(bind(doc->clips[0], out.skeleton));
-    return out;
-  }();
+  static const Walker w = load_walker(sample_character());
+  return w;
+}
+
+// The walker held in place (in_place_walker_file(): its stance feet slide backwards, the clip
+// loops), loaded once per test program: FootPlant plans from the clip itself.
+inline const Walker& in_place_walker() {
+  static const Walker w = load_walker(in_place_walker_file());
   return w;
 }
 

@@ -7,6 +7,7 @@
 
 #include "ikg/runtime/runtime.h"
 #include "support/test_support.h"
+#include "support/walker_inputs.h"
 
 namespace fs = std::filesystem;
 using ikg::test::run_ikgraph;
@@ -19,21 +20,6 @@ std::string quoted(const fs::path& p) {
 
 const std::string samples_graphs = std::string(IKG_SOURCE_DIR) + "/samples/graphs/";
 
-// The bundled walker with its root held at the origin, as an in-place clip: written by a bake.
-fs::path in_place_walker(const ikg::test::TempDir& dir) {
-  ikg::test::write_file(dir / "hold.json", R"({"ikgraph": 1, "nodes": {
-      "clip": {"type": "SampleClip", "clip": "Walk"},
-      "hold": {"type": "ModifyBone", "pose": "@clip", "bone": "root", "translation_mode": "replace",
-               "translation": [0, 0, 0], "rotation_mode": "ignore"},
-      "out": {"type": "OutputPose", "pose": "@hold"}}})");
-  const auto r = run_ikgraph("bake " + quoted(dir / "hold.json") + " --input " +
-                             quoted(ikg::test::sample_character()) + " --output " +
-                             quoted(dir / "in_place.glb") + " --replace");
-  INFO(r.err);
-  REQUIRE(r.exit_code == 0);
-  return dir / "in_place.glb";
-}
-
 std::string speed_text(double v) {
   char buffer[32];
   std::snprintf(buffer, sizeof buffer, "%.3f m/s", v);
@@ -45,7 +31,7 @@ std::string speed_text(double v) {
 TEST_CASE("bake --report states the ground speed estimated for an in-place clip",
           "[tools][cli][bake][quality]") {
   ikg::test::TempDir dir;
-  const fs::path input = in_place_walker(dir);
+  const fs::path& input = ikg::test::in_place_walker_file();
   // The walker walks at about 1 m/s; held in place its stance feet slide back at that speed, less
   // the slide designed into them.
   ikg::test::write_file(dir / "root_motion.json", R"({"ikgraph": 1, "nodes": {

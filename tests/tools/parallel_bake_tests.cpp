@@ -6,10 +6,12 @@
 #include <nlohmann/json.hpp>
 
 #include "support/test_support.h"
+#include "support/walker_inputs.h"
 
 namespace fs = std::filesystem;
 using ikg::test::read_file;
 using ikg::test::run_ikgraph;
+using ikg::test::walker_with_8_clips;
 
 namespace {
 
@@ -28,32 +30,6 @@ int file_count(const fs::path& dir) {
 }
 
 const std::string identity = std::string(IKG_SOURCE_DIR) + "/samples/graphs/identity.json";
-
-// The walker with 8 clips, no two alike: each bake with --all-clips doubles the clips (a baked
-// twin beside each source clip, here through a graph that changes it), so three give Walk,
-// Walk_a, Walk_b, Walk_a_b, ...
-fs::path walker_with_8_clips(const ikg::test::TempDir& dir) {
-  struct Step {
-    const char* suffix;
-    const char* graph;
-    const char* extra;
-  };
-  // The third at another rate, so that its twins differ from the second's.
-  const Step steps[] = {{"_a", "samples/graphs/walker_root_offset.json", ""},
-                        {"_b", "tests/graph_specs/graphs/walker_feet_follow_twobone.json", ""},
-                        {"_c", "tests/graph_specs/graphs/walker_feet_follow_twobone.json", " --fps 24"}};
-  fs::path current = ikg::test::sample_character();
-  for (const Step& step : steps) {
-    const fs::path next = dir / (std::string("walker") + step.suffix + ".glb");
-    const auto r = run_ikgraph("bake " + sh_quoted(fs::path(IKG_SOURCE_DIR) / step.graph) +
-                               " --input " + sh_quoted(current) + " --output " + sh_quoted(next) +
-                               " --all-clips --suffix " + step.suffix + step.extra);
-    INFO(r.err);
-    REQUIRE(r.exit_code == 0);
-    current = next;
-  }
-  return current;
-}
 
 }  // namespace
 
