@@ -79,7 +79,12 @@ class FootContactsNode final : public Node {
     if (c >= 0) {
       const PlannedContact& pc = contacts[static_cast<std::size_t>(c)];
       const float time = at.contact >= 0 ? at.contact_time : pc.start;
-      planted = planted_in_model(plan_, pc, time);
+      // A swing's neighbour in the loop before (previous_cycle -1) or after lies a loop's travel
+      // away: contact_cycle counts the other way.
+      const int cycle = at.contact >= 0   ? at.contact_cycle
+                        : at.swing < 0.5f ? -at.previous_cycle
+                                          : -at.next_cycle;
+      planted = planted_in_model(plan_, pc, time, cycle);
     }
     ctx.set(contact_, at.planted);
     ctx.set(weight_, at.weight);

@@ -85,13 +85,16 @@ Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span
   FootPlan plan;
   plan.start_time = times.front();
   plan.period = times.back() - times.front();
-  plan.looping = frames_loop(frames, joints);
+  const ClipLoop loop = clip_loop(skeleton, frames, settings.ground);
+  plan.looping = loop.looping;
+  plan.loop_travel = loop.travel;
 
   ContactDetectionInput in;
   in.skeleton = &skeleton;
   in.frames = frames;
   in.times = times;
   in.looping = plan.looping;
+  in.loop_travel = plan.loop_travel;
   in.ground.height = settings.source_ground;
   in.settings = settings.detection;
   for (int joint : feet) in.feet.push_back(MetricsFoot{{BonePoint{joint, Vec3::Zero()}}});
@@ -166,8 +169,15 @@ Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span
       // The source's contact point in the ground frame at time t of this contact (unwrapped).
       const auto ground_point = [&](float t_unwrapped) {
         float t = t_unwrapped;
-        if (looping && period > 0.0f && t > times.back()) t -= period;
-        return Vec3(point_at(k, t) - plan.velocity * (t_unwrapped - plan.start_time));
+        bool wrapped = false;
+        if (looping && period > 0.0f && t > times.back()) {
+          t -= period;
+          wrapped = true;
+        }
+        Vec3 p = point_at(k, t);
+        // One loop on, a travelling loop stands its travel further.
+        if (wrapped && plan.loop_travel != Vec3::Zero()) p += plan.loop_travel;
+        return Vec3(p - plan.velocity * (t_unwrapped - plan.start_time));
       };
       const float length = forward(c.start, c.end, period, looping && c.end < c.start);
       if (settings.plant_at == PlantAt::start || length <= 0.0f) {
@@ -242,6 +252,8 @@ FootAtTime foot_at(const FootPlan& plan, int foot, float t) noexcept {
       out.contact_time = from + d;  // continuous through the seam
     }
   }
+  if (looping && out.contact >= 0)
+    out.contact_cycle = static_cast<int>(std::lround((out.contact_time - t) / period));
   if (out.contact >= 0 && out.weight <= 0.0f && !out.planted) out.contact = -1;
 
   // Neighbours for the swing: the last contact ending before t and the first starting after it.
@@ -282,14 +294,20 @@ FootAtTime foot_at(const FootPlan& plan, int foot, float t) noexcept {
 
 Vec3 swing_from(const FootPlan& plan, int foot, const FootAtTime& at) {
   if (at.previous < 0) return plan.first_position[idx(foot)];
-  return plan.contacts[idx(foot)][idx(at.previous)].ground_position -
-         plan.velocity * (plan.period * static_cast<float>(at.previous_cycle));
+  Vec3 p = plan.contacts[idx(foot)][idx(at.previous)].ground_position -
+           plan.velocity * (plan.period * static_cast<float>(at.previous_cycle));
+  if (at.previous_cycle != 0 && plan.loop_travel != Vec3::Zero())
+    p += plan.loop_travel * static_cast<float>(at.previous_cycle);
+  return p;
 }
 
 Vec3 swing_to(const FootPlan& plan, int foot, const FootAtTime& at) {
   if (at.next < 0) return plan.last_position[idx(foot)];
-  return plan.contacts[idx(foot)][idx(at.next)].ground_position -
-         plan.velocity * (plan.period * static_cast<float>(at.next_cycle));
+  Vec3 p = plan.contacts[idx(foot)][idx(at.next)].ground_position -
+           plan.velocity * (plan.period * static_cast<float>(at.next_cycle));
+  if (at.next_cycle != 0 && plan.loop_travel != Vec3::Zero())
+    p += plan.loop_travel * static_cast<float>(at.next_cycle);
+  return p;
 }
 
 float rise_from(const FootPlan& plan, int foot, const FootAtTime& at) {
@@ -343,17 +361,29 @@ void plan_terrain_rise(FootPlan& plan, const Skeleton& skeleton, const Clip& cli
         if (i > steps)
           t = c.start + length +
               c.ease_out * static_cast<float>(i - steps) / static_cast<float>(after);
+        int loops = 0;  // the loop t was in, from the contact's start
         if (plan.looping && period > 0.0f) {
-          if (t > plan.start_time + period) t -= period;
-          if (t < plan.start_time) t += period;
+          if (t > plan.start_time + period) {
+            t -= period;
+            loops = 1;
+          }
+          if (t < plan.start_time) {
+            t += period;
+            loops = -1;
+          }
         }
         t = std::clamp(t, plan.start_time, plan.start_time + period);
         sample(clip, skeleton, t, cache, local);
         local_to_model(skeleton, local, model);
-        const Vec3 ankle = model[idx(foot.ankle)].col(3).head<3>();
+        // A travelling loop's next loop stands its travel further: the contact's frames are
+        // unwrapped with it.
+        const Vec3 shift = loops != 0 && plan.loop_travel != Vec3::Zero()
+                               ? Vec3(plan.loop_travel * static_cast<float>(loops))
+                               : Vec3(Vec3::Zero());
+        const Vec3 ankle = Vec3(model[idx(foot.ankle)].col(3).head<3>()) + shift;
         sampled.push_back(
-            {model[idx(foot.contact)].col(3).head<3>(), ankle,
-             foot.toe >= 0 ? Vec3(model[idx(foot.toe)].col(3).head<3>()) : ankle,
+            {Vec3(model[idx(foot.contact)].col(3).head<3>()) + shift, ankle,
+             foot.toe >= 0 ? Vec3(Vec3(model[idx(foot.toe)].col(3).head<3>()) + shift) : ankle,
              i >= 0 && i <= steps,
              i < 0 ? smoothstep01(1.0f + static_cast<float>(i) / static_cast<float>(before))
              : i > steps

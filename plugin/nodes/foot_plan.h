@@ -35,6 +35,9 @@ struct FootPlanSettings {
   GroundMotion motion = GroundMotion::automatic;
   Vec3 velocity = Vec3::Zero();  // GroundMotion::given, m/s, model space (horizontal part used)
   float source_ground = 0.0f;    // height of the flat ground the source clip walks on, +Y up
+  // The ground the feet are planted on, for clip_loop: a root-motion loop is planned as a loop
+  // only where a loop's travel on the ground is the same ground. Null: level. Not owned.
+  const Ground* ground = nullptr;
 };
 
 // One contact of a foot. Inside [start, end] the foot is planted (weight 1); the weight eases in
@@ -67,7 +70,13 @@ struct FootPlan {
   Vec3 velocity = Vec3::Zero();  // ground-frame velocity, model space, horizontal, m/s
   float start_time = 0.0f;       // the clip's first frame time
   float period = 0.0f;           // duration of the loop (last - first frame time)
-  bool looping = false;          // first and last frames agree
+  // First and last frames agree, or agree but for a horizontal travel of the whole body (root
+  // motion): every joint that moves over the loop moves by loop_travel.
+  bool looping = false;
+  // Model space, horizontal: how far a looping clip travels over one loop, so that whatever is
+  // reached across the seam (a contact's planted point, a swing's end) lies that far on, one loop
+  // later. Zero in place.
+  Vec3 loop_travel = Vec3::Zero();
   // Per foot: the contact point at the clip's first and last analysed frames, ground frame (where
   // a swing of a clip that does not loop comes from before the first contact, or goes after the
   // last).
@@ -83,6 +92,10 @@ struct FootAtTime {
   // t moved by whole periods so that it is continuous from `contact`'s ease-in through its
   // ease-out (a contact that wraps over the seam): the time for the ground frame.
   float contact_time = 0.0f;
+  // Whole loops from t to contact_time (1: the contact began before the seam and t is past it;
+  // -1: t is before the seam and the contact begins past it): planted_in_model moves the point
+  // back by that many loops' travel.
+  int contact_cycle = 0;
   // The swing's ends: the contact before t and the one after it (both the contact t is inside).
   // In a loop they are cyclic, and previous_cycle / next_cycle say in which loop they lie (-1: the
   // one before, 1: the one after), so their ground positions move by -velocity * period per
@@ -149,10 +162,15 @@ void plan_terrain_rise(FootPlan& plan, const Skeleton& skeleton, const Clip& cli
                        const TerrainRiseSettings& settings);
 
 // A contact's planted position in the source's model space at `contact_time` (FootAtTime's): the
-// ground frame carried along by the ground's travel since the clip's first frame.
+// ground frame carried along by the ground's travel since the clip's first frame, and, `cycle`
+// loops away across the seam of a travelling loop (FootAtTime::contact_cycle), back by their
+// travel, as the clip's model space jumps back at the seam.
 inline Vec3 planted_in_model(const FootPlan& plan, const PlannedContact& contact,
-                             float contact_time) {
-  return contact.ground_position + plan.velocity * (contact_time - plan.start_time);
+                             float contact_time, int cycle) {
+  Vec3 p = contact.ground_position + plan.velocity * (contact_time - plan.start_time);
+  if (cycle != 0 && plan.loop_travel != Vec3::Zero())
+    p -= plan.loop_travel * static_cast<float>(cycle);
+  return p;
 }
 
 // The knee's hinge axis in the knee's own frame, over the whole clip: the mean normal of the

@@ -287,7 +287,7 @@ class FootPlantNode final : public SkeletalControl {
     hold_height_ = ctx.param<PinType::bool_>("hold_height");
     max_tread_shift_ = ctx.param<PinType::float_>("max_tread_shift");
     soften_ = ctx.param<PinType::float_>("soften");
-    const FootPlanSettings settings = compile_plan_settings(ctx);
+    FootPlanSettings settings = compile_plan_settings(ctx);
     source_ground_ = settings.source_ground;
     carry_offsets_ = settings.plant_at == PlantAt::mean;
 
@@ -323,6 +323,7 @@ class FootPlantNode final : public SkeletalControl {
     if (!ok || !clip || !ground) return;
     std::vector<int> points;
     for (const Leg& leg : legs_) points.push_back(leg.contact);
+    settings.ground = &ground_;
     auto plan = plan_feet(skeleton, *clip, points, given, settings);
     if (!plan) {
       ctx.error("feet", plan.error().message);
@@ -523,7 +524,7 @@ class FootPlantNode final : public SkeletalControl {
         const PlannedContact& c = contacts[static_cast<std::size_t>(at.contact)];
         // Ground frame -> model space: the ground's travel up to this moment of the contact
         // (continuous over the seam of a loop), less the root's travel.
-        Vec3 planted = planted_in_model(plan_, c, at.contact_time) + travel;
+        Vec3 planted = planted_in_model(plan_, c, at.contact_time, at.contact_cycle) + travel;
         const float ground_here = ground_.height_at(c.ground_position.x(), c.ground_position.z());
         const float above = (hold_height_ ? c.ground_position.y() : source.y()) - source_ground_;
         planted.y() = ground_here + above + c.rise;

@@ -90,7 +90,7 @@ Result<Track> track(const ContactDetectionInput& in) {
 // end frames take one-sided differences.
 std::vector<Vec3> horizontal_velocity(const Plane& plane, const std::vector<Vec3>& p,
                                       std::span<const float> times, bool looping,
-                                      const Vec3& velocity) {
+                                      const Vec3& velocity, const Vec3& travel) {
   const int n = static_cast<int>(p.size());
   const float period = times[idx(n - 1)] - times[0];
   std::vector<Vec3> v(idx(n));
@@ -110,6 +110,13 @@ std::vector<Vec3> horizontal_velocity(const Plane& plane, const std::vector<Vec3
       if (f == n - 1) {
         ta += period;
         tb += period;
+      }
+      // A loop with root motion: the frame reached across the seam is a loop's travel away.
+      if (travel != Vec3::Zero()) {
+        if (f == 0)
+          pa -= travel;
+        else
+          pb += travel;
       }
     }
     const float dt = tb - ta;
@@ -190,7 +197,7 @@ Result<std::vector<DetectedContact>> detect_foot_contacts(const ContactDetection
   for (std::size_t foot = 0; foot < in.feet.size(); ++foot) {
     const std::vector<Vec3>& p = t.points[foot];
     const std::vector<Vec3> v =
-        horizontal_velocity(t.plane, p, in.times, looping, t.plane.velocity);
+        horizontal_velocity(t.plane, p, in.times, looping, t.plane.velocity, in.loop_travel);
     float lowest = t.plane.above(p[0]);
     for (int f = 1; f < n; ++f) lowest = std::min(lowest, t.plane.above(p[idx(f)]));
     const auto enters = [&](int f) {
@@ -265,7 +272,8 @@ Result<Vec3> estimate_ground_velocity(const ContactDetectionInput& in) {
   std::vector<std::vector<Vec3>> velocity;
   std::vector<float> lowest;
   for (const auto& p : t.points) {
-    velocity.push_back(horizontal_velocity(t.plane, p, in.times, looping, Vec3::Zero()));
+    velocity.push_back(
+        horizontal_velocity(t.plane, p, in.times, looping, Vec3::Zero(), in.loop_travel));
     float low = t.plane.above(p[0]);
     for (const Vec3& q : p) low = std::min(low, t.plane.above(q));
     lowest.push_back(low);
@@ -335,6 +343,56 @@ bool frames_loop(std::span<const Transform> frames, int joint_count) {
       return false;
   }
   return true;
+}
+
+ClipLoop clip_loop(const Skeleton& skeleton, std::span<const Transform> frames,
+                   const Ground* ground) {
+  const int joint_count = skeleton.joint_count();
+  ClipLoop out;
+  if (frames_loop(frames, joint_count)) {
+    out.looping = true;
+    return out;
+  }
+  const std::size_t joints = idx(joint_count);
+  if (joint_count <= 0 || frames.size() < 2 * joints || frames.size() % joints != 0) return out;
+  std::vector<Mat4> a(joints);
+  std::vector<Mat4> b(joints);
+  local_to_model(skeleton, frames.first(joints), a);
+  local_to_model(skeleton, frames.last(joints), b);
+  // The travel is the largest move: a joint that moves at all must move by it.
+  Vec3 d = Vec3::Zero();
+  for (std::size_t j = 0; j < joints; ++j) {
+    const Vec3 step = b[j].col(3).head<3>() - a[j].col(3).head<3>();
+    if (step.norm() > d.norm()) d = step;
+  }
+  if (d.norm() <= 1e-4f || std::abs(d.y()) > 1e-5f + 1e-5f * d.norm()) return out;
+  const std::span<const Transform> first = frames.first(joints);
+  const std::span<const Transform> last = frames.last(joints);
+  std::vector<char> moved(joints, 0);
+  for (std::size_t j = 0; j < joints; ++j) {
+    const Vec3 p = a[j].col(3).head<3>();
+    const Vec3 q = b[j].col(3).head<3>();
+    const float tolerance = 1e-5f + 1e-5f * std::max(p.norm(), q.norm());
+    const bool stays = (q - p).norm() <= tolerance;
+    moved[j] = !stays;
+    // A joint left behind while its parent travels has another local pose: no loop.
+    const int parent = skeleton.parents[j];
+    const bool parent_moved = parent >= 0 && moved[idx(parent)];
+    if ((stays && parent_moved) || (!stays && (q - p - d).norm() > tolerance)) return out;
+    if (Transform::from_matrix(a[j]).rotation.angularDistance(
+            Transform::from_matrix(b[j]).rotation) > 1e-4f ||
+        (first[j].scale - last[j].scale).cwiseAbs().maxCoeff() > 1e-5f)
+      return out;
+  }
+  const Vec3 travel(d.x(), 0.0f, d.z());
+  if (ground) {
+    if (ground->kind() == Ground::Kind::heightfield) return out;
+    const float rise = ground->height_at(travel.x(), travel.z()) - ground->height_at(0.0f, 0.0f);
+    if (!(std::abs(rise) <= 1e-5f + 1e-5f * travel.norm())) return out;
+  }
+  out.looping = true;
+  out.travel = travel;
+  return out;
 }
 
 std::vector<GuessedLeg> guess_legs(const Skeleton& skeleton) {

@@ -98,21 +98,38 @@ TEST_CASE("FootPlant: plant_at mean holds each foot at its contact's mean positi
     const CompiledGraphPtr g = test::compile_ok(
         plant_graph(std::string(R"("plant_at": ")") + mode + "\""), s, w.clips, ik_registry());
     const BakeResult out = bake_at(g, w);
+    // The walker loops with root motion: a contact over the seam is one, its frames past the seam
+    // (from frame 1: frame 0 is the last one a loop on) one loop's travel further.
+    const int n = static_cast<int>(out.clip.times.size());
+    const int root = s.find("root");
+    const Vec2 travel = horizontal(test::position(model_at(s, src.clip, n - 1)[root]) -
+                                   test::position(model_at(s, src.clip, 0)[root]));
     for (int k = 0; k < 2; ++k) {
       const int ankle = s.find(ankles[k]);
-      for (const FootContact& c :
-           runs(trace_of(out, g, "plant", "contact_" + std::to_string(k + 1)), k)) {
+      std::vector<FootContact> contacts_k =
+          runs(trace_of(out, g, "plant", "contact_" + std::to_string(k + 1)), k);
+      if (contacts_k.size() >= 2 && contacts_k.front().first == 0 &&
+          contacts_k.back().last == n - 1) {
+        contacts_k.back().last = contacts_k.front().last;
+        contacts_k.erase(contacts_k.begin());
+      }
+      for (const FootContact& c : contacts_k) {
+        std::vector<int> frames;  // in the order walked, n + f for frames past the seam
+        for (int f = c.first; f != (c.last >= c.first ? c.last + 1 : n + c.last + 1); ++f)
+          if (f != n) frames.push_back(f);
+        const auto at = [&](const BakedClip& clip, int f) {
+          const Vec2 p = horizontal(test::position(model_at(s, clip, f % n)[ankle]));
+          return f >= n ? Vec2(p + travel) : p;
+        };
         Vec2 mean = Vec2::Zero();
-        for (int f = c.first; f <= c.last; ++f)
-          mean += horizontal(test::position(model_at(s, src.clip, f)[ankle]));
-        mean /= static_cast<float>(c.last - c.first + 1);
-        const Vec2 start = horizontal(test::position(model_at(s, src.clip, c.first)[ankle]));
+        for (int f : frames) mean += at(src.clip, f);
+        mean /= static_cast<float>(frames.size());
+        const Vec2 start = at(src.clip, c.first);
         const Vec2 expected = std::string(mode) == "mean" ? mean : start;
         float worst = 0.0f;
-        for (int f = c.first; f <= c.last; ++f)
-          worst = std::max(
-              worst,
-              (horizontal(test::position(model_at(s, out.clip, f)[ankle])) - expected).norm());
+        for (int f : frames) worst = std::max(worst, (at(out.clip, f) - expected).norm());
+        if (c.last < c.first)
+          worst = std::max(worst, (at(out.clip, 0) + travel - expected).norm());
         INFO("foot " << k << " frames " << c.first << ".." << c.last << ": held " << worst
                      << " m from the expected point; mean to start " << (mean - start).norm());
         CHECK(worst <= 1e-3f);

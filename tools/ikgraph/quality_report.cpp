@@ -133,14 +133,14 @@ std::vector<Vec3> joint_positions(const Skeleton& skeleton, std::span<const Tran
 // Horizontal speed of a point in the ground frame, by central differences (one-sided at the ends
 // of a clip that does not loop; across the seam of one that does).
 std::vector<float> ground_speeds(std::span<const Vec3> p, std::span<const float> t,
-                                 const MetricsGround& g, bool looping) {
+                                 const MetricsGround& g, bool looping, const Vec3& travel) {
   const int n = static_cast<int>(p.size());
   std::vector<float> out(n, 0.0f);
   if (n < 2) return out;
   const Vec3 normal = g.normal.normalized();
   const Vec3 v = g.velocity - normal * normal.dot(g.velocity);
-  auto speed = [&](int a, int b, float dt) {
-    Vec3 d = (p[b] - p[a]) / dt - v;
+  auto speed = [&](int a, int b, float dt, const Vec3& shift) {
+    Vec3 d = (p[b] + shift - p[a]) / dt - v;
     d -= normal * normal.dot(d);
     return d.norm();
   };
@@ -148,11 +148,12 @@ std::vector<float> ground_speeds(std::span<const Vec3> p, std::span<const float>
     if (looping && n >= 3 && (f == 0 || f == n - 1)) {
       // Frames 0 and n-1 are one pose: its neighbours are n-2 and 1, one period apart in time.
       const float dt = (t[1] - t[0]) + (t[n - 1] - t[n - 2]);
-      out[f] = speed(n - 2, 1, dt);
+      // Frame 1 of the next loop stands one loop's travel further (root motion).
+      out[f] = speed(n - 2, 1, dt, travel);
       continue;
     }
     const int a = std::max(f - 1, 0), b = std::min(f + 1, n - 1);
-    out[f] = speed(a, b, t[b] - t[a]);
+    out[f] = speed(a, b, t[b] - t[a], Vec3::Zero());
   }
   return out;
 }
@@ -274,7 +275,6 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
     return Error{"quality report: needs at least 2 frames of source and baked poses"};
 
   QualityReport r;
-  r.looping = frames_loop(in.source_frames, joints);
   const std::vector<GuessedLeg> guessed = guess_legs(skeleton);
 
   int plant_index = -1;
@@ -357,10 +357,18 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
     if (foot.toe >= 0) mf.points.push_back(BonePoint{foot.toe, Vec3::Zero()});
     metric_feet.push_back(std::move(mf));
   }
+  // The seam as FootPlant plans it: a root-motion loop counts on a ground one travel leaves the
+  // same.
+  const Ground plane = Ground::check_plane_normal(ground.normal)
+                           ? Ground::plane(ground.height, ground.normal)
+                           : Ground::plane(ground.height, Vec3::UnitY());
+  const ClipLoop loop = clip_loop(skeleton, in.source_frames, r.surface ? &*r.surface : &plane);
+  r.looping = loop.looping;
   ContactDetectionInput detect;
   detect.skeleton = &skeleton;
   detect.times = in.times;
   detect.looping = r.looping;
+  detect.loop_travel = loop.travel;
   detect.ground = ground;
   detect.feet = metric_feet;
 
@@ -478,8 +486,8 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
         s.baked_height.push_back(height_above(ground, bp[f]));
       }
     }
-    s.source_speed = ground_speeds(sp, in.times, r.source_ground, r.looping);
-    s.baked_speed = ground_speeds(bp, in.times, r.baked_ground, r.looping);
+    s.source_speed = ground_speeds(sp, in.times, r.source_ground, r.looping, loop.travel);
+    s.baked_speed = ground_speeds(bp, in.times, r.baked_ground, r.looping, loop.travel);
     r.planted_height.push_back(planted);
     r.series.push_back(std::move(s));
   }

@@ -46,6 +46,9 @@ struct ContactDetectionInput {
   std::span<const float> times;       // strictly increasing, at least 2
   // The clip loops: its last frame repeats the first (glTF convention); contacts may wrap.
   bool looping = false;
+  // How far a looping clip travels over one loop (root motion), model space: its last frame is
+  // its first moved by this, so the seam's speeds are taken across it. Zero in place.
+  Vec3 loop_travel = Vec3::Zero();
   MetricsGround ground;  // plane and ground-frame velocity (estimate_ground_velocity)
   std::vector<MetricsFoot> feet;
   ContactDetectionSettings settings;
@@ -71,6 +74,20 @@ std::vector<FootContact> metrics_contacts(std::span<const DetectedContact> conta
 // Whether the first and last frames are the same pose (every joint within 1e-4 rad and 1e-5 m
 // plus 1e-5 relative): such a clip loops.
 bool frames_loop(std::span<const Transform> frames, int joint_count);
+
+// How a clip loops: in place (frames_loop), or with root motion, its last frame its first moved
+// by one horizontal travel: every joint keeps its model-space rotation (within 1e-4 rad) and
+// either stays or, with everything below it, moves by that travel (within 1e-5 m plus 1e-5
+// relative). Such a clip's poses repeat each cycle while its root walks on. A contact over the
+// seam of a travelling loop stands on the ground at both of its ends, so the travel counts only
+// where the ground is the same one travel on: not on a heightfield, on a plane only when the
+// travel runs along it. `ground` null: the level plane.
+struct ClipLoop {
+  bool looping = false;
+  Vec3 travel = Vec3::Zero();  // model space, horizontal (+Y up); zero for a loop in place
+};
+ClipLoop clip_loop(const Skeleton& skeleton, std::span<const Transform> frames,
+                   const Ground* ground = nullptr);
 
 // A leg found from the skeleton's shape: a chain from a branching joint down to a leaf whose
 // rest-pose model height is within 15% of the skeleton's height span from its lowest joint (a
