@@ -1,5 +1,6 @@
 // FootContacts node: one foot's contact state, plant weight and planted position per frame, from
 // the contacts planned over the whole clip at compile (foot_plan.h).
+#include <algorithm>
 #include <vector>
 
 #include "foot_plan.h"
@@ -41,6 +42,17 @@ class FootContactsNode final : public Node {
             std::vector<PinDesc>{
                 {.name = "foot", .type = PinType::bone, .doc = "the foot's contact joint (ankle)"},
                 given_contacts_param(),
+                // One foot sees the ground only while it stands: the estimate from all of a
+                // character's feet is FootPlant's, so that every FootContacts node of the
+                // character and its FootPlant agree on one ground frame.
+                {.name = "ground_feet",
+                 .type = PinType::list,
+                 .doc = "with ground_motion auto: the contact joints (ankles) of all the "
+                        "character's feet, the ground speed estimated from them as FootPlant "
+                        "does; default: from `foot` alone",
+                 .fields = {{.name = "bone",
+                             .type = PinType::bone,
+                             .doc = "a foot's contact joint; `foot` may be among them"}}},
             },
             plan_params()),
     };
@@ -57,7 +69,14 @@ class FootContactsNode final : public Node {
     const Clip* clip = compile_plan_clip(ctx);
     const std::vector<GivenContact> given = compile_given_contacts(ctx, 1, clip);
     if (foot < 0 || !clip) return;
-    const int feet[] = {foot};
+    // The foot first (its contacts are the plan's foot 0), then the others the ground is
+    // estimated from.
+    std::vector<int> feet{foot};
+    for (const Record& r : ctx.records("ground_feet")) {
+      const int bone = field<PinType::bone>(r, "bone");
+      if (bone >= 0 && std::find(feet.begin(), feet.end(), bone) == feet.end())
+        feet.push_back(bone);
+    }
     auto plan = plan_feet(ctx.skeleton(), *clip, feet, given, settings);
     if (!plan) {
       ctx.error("foot", plan.error().message);
