@@ -542,14 +542,6 @@ Result<MeasuredBake> measure_bake(const Clip& source, const CompiledGraph& graph
   return out;
 }
 
-ojson quality_json(const QualityReport& r, const Skeleton& s) {
-  ojson j = ojson::object();
-  j["feet_from"] = r.feet_from;
-  j["contacts_from"] = r.contacts_from;
-  j["velocity_from"] = r.velocity_from;
-  ojson feet = ojson::array();
-  for (std::size_t k = 0; k < r.feet.size(); ++k) {
-    const ReportFoot& f = r.feet[k];
 ReportUnits report_units(const Skeleton& skeleton) {
   ReportUnits u;
   std::vector<Mat4> model(skeleton.joint_count());
@@ -570,6 +562,14 @@ ReportUnits report_units(const Skeleton& skeleton) {
   return u;
 }
 
+ojson quality_json(const QualityReport& r, const Skeleton& s) {
+  ojson j = ojson::object();
+  j["feet_from"] = r.feet_from;
+  j["contacts_from"] = r.contacts_from;
+  j["velocity_from"] = r.velocity_from;
+  ojson feet = ojson::array();
+  for (std::size_t k = 0; k < r.feet.size(); ++k) {
+    const ReportFoot& f = r.feet[k];
     ojson foot = {{"ankle", joint_name(s, f.ankle)}};
     if (f.toe >= 0) foot["toe"] = joint_name(s, f.toe);
     if (f.leg.hip >= 0) foot["leg"] = {joint_name(s, f.leg.hip), joint_name(s, f.leg.knee)};
@@ -578,6 +578,7 @@ ReportUnits report_units(const Skeleton& skeleton) {
   }
   j["feet"] = std::move(feet);
   j["looping"] = r.looping;
+  j["length_units"] = report_units(s).metres ? "m" : "model units";
   j["ground"] = {{"from", r.ground_from},
                  {"height", r.source_ground.height},
                  {"normal", vec3_json(r.source_ground.normal)}};
@@ -586,7 +587,6 @@ ReportUnits report_units(const Skeleton& skeleton) {
     if (const Heightfield* h = r.surface->grid()) {
       surface["width"] = h->width;
       surface["height"] = h->height;
-  j["length_units"] = report_units(s).metres ? "m" : "model units";
       surface["origin"] = {h->origin.x(), h->origin.y()};
       surface["size"] = {h->size.x(), h->size.y()};
       surface["scale"] = h->scale;
@@ -620,6 +620,7 @@ ReportUnits report_units(const Skeleton& skeleton) {
 }
 
 std::string quality_table(const QualityReport& r, const Skeleton& s) {
+  const ReportUnits units = report_units(s);
   std::string feet;
   for (const ReportFoot& f : r.feet) feet += (feet.empty() ? "" : ", ") + s.names[f.ankle];
   std::string out = "  feet " + (feet.empty() ? std::string("none") : feet) + " (" + r.feet_from +
@@ -631,7 +632,6 @@ std::string quality_table(const QualityReport& r, const Skeleton& s) {
   if (!units.metres)
     out += "  lengths in model units: the skeleton spans " + format("%.1f", units.extent) +
            " units at rest, too large for metres\n";
-  const ReportUnits units = report_units(s);
   char line[160];
   std::snprintf(line, sizeof line, "  %-30s %16s %16s\n", "metric", "source", "baked");
   out += line;
