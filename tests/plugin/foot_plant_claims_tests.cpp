@@ -79,32 +79,6 @@ float angle_between(const Quat& a, const Quat& b) {
   return static_cast<float>(a.angularDistance(b));
 }
 
-// The walker with its root held at the origin (its stance feet slide backwards at walking speed,
-// and the clip loops), baked to a file and read back, as an in-place clip comes from a DCC tool.
-const Walker& in_place() {
-  static const Walker w = [] {
-    const Walker& source = test::walker();
-    const CompiledGraphPtr hold = test::compile_ok(R"({"ikgraph": 1, "nodes": {
-        "clip": {"type": "SampleClip", "clip": "Walk"},
-        "hold": {"type": "ModifyBone", "pose": "@clip", "bone": "root", "translation_mode": "replace",
-                 "translation": [0, 0, 0], "rotation_mode": "ignore"},
-        "out": {"type": "OutputPose", "pose": "@hold"}}})",
-                                                   source.skeleton, source.clips);
-    BakeResult r = bake_at(hold, source);
-    r.clip.name = "Walk";
-    r.clip.replaces = 0;
-    r.clip.source_clip = &source.doc.clips[0];
-    static test::TempDir dir("ikg_claims_in_place");
-    REQUIRE(write_gltf(source.doc, std::span<const BakedClip>(&r.clip, 1), dir / "in_place.glb"));
-    auto doc = load_gltf(dir / "in_place.glb");
-    REQUIRE(doc);
-    Walker out{*doc, doc->skeletons[0], {}};
-    out.clips.push_back(bind(doc->clips[0], out.skeleton));
-    return out;
-  }();
-  return w;
-}
-
 const char* const ankles[] = {"foot_l", "foot_r"};
 
 }  // namespace
@@ -124,21 +98,38 @@ TEST_CASE("FootPlant: plant_at mean holds each foot at its contact's mean positi
     const CompiledGraphPtr g = test::compile_ok(
         plant_graph(std::string(R"("plant_at": ")") + mode + "\""), s, w.clips, ik_registry());
     const BakeResult out = bake_at(g, w);
+    // The walker loops with root motion: a contact over the seam is one, its frames past the seam
+    // (from frame 1: frame 0 is the last one a loop on) one loop's travel further.
+    const int n = static_cast<int>(out.clip.times.size());
+    const int root = s.find("root");
+    const Vec2 travel = horizontal(test::position(model_at(s, src.clip, n - 1)[root]) -
+                                   test::position(model_at(s, src.clip, 0)[root]));
     for (int k = 0; k < 2; ++k) {
       const int ankle = s.find(ankles[k]);
-      for (const FootContact& c :
-           runs(trace_of(out, g, "plant", "contact_" + std::to_string(k + 1)), k)) {
+      std::vector<FootContact> contacts_k =
+          runs(trace_of(out, g, "plant", "contact_" + std::to_string(k + 1)), k);
+      if (contacts_k.size() >= 2 && contacts_k.front().first == 0 &&
+          contacts_k.back().last == n - 1) {
+        contacts_k.back().last = contacts_k.front().last;
+        contacts_k.erase(contacts_k.begin());
+      }
+      for (const FootContact& c : contacts_k) {
+        std::vector<int> frames;  // in the order walked, n + f for frames past the seam
+        for (int f = c.first; f != (c.last >= c.first ? c.last + 1 : n + c.last + 1); ++f)
+          if (f != n) frames.push_back(f);
+        const auto at = [&](const BakedClip& clip, int f) {
+          const Vec2 p = horizontal(test::position(model_at(s, clip, f % n)[ankle]));
+          return f >= n ? Vec2(p + travel) : p;
+        };
         Vec2 mean = Vec2::Zero();
-        for (int f = c.first; f <= c.last; ++f)
-          mean += horizontal(test::position(model_at(s, src.clip, f)[ankle]));
-        mean /= static_cast<float>(c.last - c.first + 1);
-        const Vec2 start = horizontal(test::position(model_at(s, src.clip, c.first)[ankle]));
+        for (int f : frames) mean += at(src.clip, f);
+        mean /= static_cast<float>(frames.size());
+        const Vec2 start = at(src.clip, c.first);
         const Vec2 expected = std::string(mode) == "mean" ? mean : start;
         float worst = 0.0f;
-        for (int f = c.first; f <= c.last; ++f)
-          worst = std::max(
-              worst,
-              (horizontal(test::position(model_at(s, out.clip, f)[ankle])) - expected).norm());
+        for (int f : frames) worst = std::max(worst, (at(out.clip, f) - expected).norm());
+        if (c.last < c.first)
+          worst = std::max(worst, (at(out.clip, 0) + travel - expected).norm());
         INFO("foot " << k << " frames " << c.first << ".." << c.last << ": held " << worst
                      << " m from the expected point; mean to start " << (mean - start).norm());
         CHECK(worst <= 1e-3f);
@@ -156,7 +147,7 @@ TEST_CASE("FootPlant: plant_at mean holds each foot at its contact's mean positi
 // the model space, so planted feet stand still there and root motion adds no travel.
 TEST_CASE("FootPlant: ground_motion given or none replaces the estimated ground velocity",
           "[plugin][foot_plant]") {
-  const Walker& w = in_place();
+  const Walker& w = test::in_place_walker();
   const Skeleton& s = w.skeleton;
   const Vec3 given(0.0f, 0.0f, -0.5f);  // the estimate is about -0.87 m/s along z
   struct Case {
@@ -322,8 +313,8 @@ TEST_CASE("FootPlant and FootContacts: the plant weight eases in and out over bl
 // 0.68 m/s, against 0.87 m/s from both feet.)
 TEST_CASE("FootContacts: detected contacts, weight and planted point agree with FootPlant's",
           "[plugin][foot_plant]") {
-  for (const Walker* w : {&test::walker(), &in_place()}) {
-    const bool moving = w == &in_place();
+  for (const Walker* w : {&test::walker(), &test::in_place_walker()}) {
+    const bool moving = w == &test::in_place_walker();
     INFO((moving ? "in place" : "root motion"));
     const CompiledGraphPtr g = test::compile_ok(
         R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip", "clip": "Walk"},
@@ -367,7 +358,7 @@ TEST_CASE("FootContacts: detected contacts, weight and planted point agree with 
 // are one pose), in both output modes.
 TEST_CASE("FootPlant: a contact over the seam of an in-place loop is one, and the bake loops",
           "[plugin][foot_plant]") {
-  const Walker& w = in_place();
+  const Walker& w = test::in_place_walker();
   const Skeleton& s = w.skeleton;
   for (const char* mode : {"in_place", "root_motion"}) {
     INFO(mode);

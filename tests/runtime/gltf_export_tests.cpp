@@ -5,8 +5,10 @@
 #include <cstdlib>
 #include <cstring>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "ikg/runtime/runtime.h"
@@ -515,7 +517,7 @@ TEST_CASE("glTF export: a file without animations or buffers is copied", "[runti
   REQUIRE(doc->clips.empty());
   for (const char* name : {"out.glb", "out.gltf"}) {
     INFO(name);
-    REQUIRE(ikg::write_gltf(*doc, {}, dir / name).ok());
+    REQUIRE(ikg::write_gltf(*doc, std::span<const ikg::BakedClip>{}, dir / name).ok());
     auto back = ikg::load_gltf(dir / name);
     REQUIRE(back.ok());
     CHECK(back->skeletons.size() == 1);
@@ -524,4 +526,64 @@ TEST_CASE("glTF export: a file without animations or buffers is copied", "[runti
     CHECK_FALSE(written.contains("animations"));
     CHECK_FALSE(written.contains("accessors"));
   }
+}
+
+TEST_CASE("glTF export: clips encoded on their own threads write the same bytes",
+          "[runtime][gltf]") {
+  const auto path = ikg::test::asset("Fox/Fox.glb");
+  if (!path) IKG_SKIP("shared asset Fox not found");
+  auto doc = ikg::load_gltf(*path);
+  REQUIRE(doc.ok());
+  const std::size_t joints = doc->skeletons[0].rest.size();
+  // Full clips, a replacing one, and reduced ones whose kept frames are drawn at random (fixed
+  // seed): they share key-time accessors where their kept frames are the same sets.
+  std::vector<ikg::BakedClip> baked;
+  for (int c = 0; c < int(doc->clips.size()); ++c)
+    baked.push_back(resample(*doc, c, 0, c == 1 ? 1 : -1, doc->clips[c].name + " baked"));
+  std::srand(7);
+  for (int r = 0; r < 2; ++r) {
+    ikg::BakedClip reduced = resample(*doc, r, 0, -1, "reduced " + std::to_string(r));
+    const int frames = static_cast<int>(reduced.times.size());
+    std::vector<std::vector<int>> shared_sets(3);
+    for (auto& set : shared_sets) {
+      set = {0};
+      for (int f = 1; f + 1 < frames; ++f)
+        if (std::rand() % 3 == 0) set.push_back(f);
+      set.push_back(frames - 1);
+    }
+    for (std::size_t k = 0; k < joints * 3; ++k)
+      reduced.kept_keys.push_back(shared_sets[static_cast<std::size_t>(std::rand()) % 3]);
+    baked.push_back(std::move(reduced));
+  }
+  ikg::test::TempDir one, two;
+  for (const char* name : {"fox.glb", "fox.gltf"}) {
+    INFO(name);
+    REQUIRE(ikg::write_gltf(*doc, baked, one / name).ok());
+    // Each clip encoded on a thread of its own, in any order, as a bake's clip tasks do.
+    std::vector<std::optional<ikg::Result<ikg::EncodedClip>>> encoded(baked.size());
+    {
+      std::vector<std::jthread> threads;
+      for (std::size_t c = baked.size(); c-- > 0;)
+        threads.emplace_back(
+            [&, c] { encoded[c].emplace(ikg::encode_clip(*doc, baked[c], two / name, c)); });
+    }
+    std::vector<ikg::EncodedClip> clips;
+    for (auto& e : encoded) {
+      REQUIRE(e->ok());
+      CHECK(e->value().bytes.size() % 4 == 0);
+      clips.push_back(std::move(e->value()));
+    }
+    REQUIRE(ikg::write_encoded_gltf(*doc, clips, two / name).ok());
+    CHECK(ikg::test::read_file(one / name) == ikg::test::read_file(two / name));
+    if (std::string(name) == "fox.gltf")
+      CHECK(ikg::test::read_file(one / "fox.bin") == ikg::test::read_file(two / "fox.bin"));
+  }
+
+  // A clip that does not fit the document: the error names the output and the clip.
+  ikg::BakedClip short_frames = baked[2];
+  short_frames.frames.pop_back();
+  const auto bad = ikg::encode_clip(*doc, short_frames, two / "bad.glb", 2);
+  REQUIRE_FALSE(bad.ok());
+  CHECK_THAT(bad.error().message, Catch::Contains("bad.glb") && Catch::Contains("clips[2]") &&
+                                      Catch::Contains("frames"));
 }

@@ -133,14 +133,14 @@ std::vector<Vec3> joint_positions(const Skeleton& skeleton, std::span<const Tran
 // Horizontal speed of a point in the ground frame, by central differences (one-sided at the ends
 // of a clip that does not loop; across the seam of one that does).
 std::vector<float> ground_speeds(std::span<const Vec3> p, std::span<const float> t,
-                                 const MetricsGround& g, bool looping) {
+                                 const MetricsGround& g, bool looping, const Vec3& travel) {
   const int n = static_cast<int>(p.size());
   std::vector<float> out(n, 0.0f);
   if (n < 2) return out;
   const Vec3 normal = g.normal.normalized();
   const Vec3 v = g.velocity - normal * normal.dot(g.velocity);
-  auto speed = [&](int a, int b, float dt) {
-    Vec3 d = (p[b] - p[a]) / dt - v;
+  auto speed = [&](int a, int b, float dt, const Vec3& shift) {
+    Vec3 d = (p[b] + shift - p[a]) / dt - v;
     d -= normal * normal.dot(d);
     return d.norm();
   };
@@ -148,11 +148,12 @@ std::vector<float> ground_speeds(std::span<const Vec3> p, std::span<const float>
     if (looping && n >= 3 && (f == 0 || f == n - 1)) {
       // Frames 0 and n-1 are one pose: its neighbours are n-2 and 1, one period apart in time.
       const float dt = (t[1] - t[0]) + (t[n - 1] - t[n - 2]);
-      out[f] = speed(n - 2, 1, dt);
+      // Frame 1 of the next loop stands one loop's travel further (root motion).
+      out[f] = speed(n - 2, 1, dt, travel);
       continue;
     }
     const int a = std::max(f - 1, 0), b = std::min(f + 1, n - 1);
-    out[f] = speed(a, b, t[b] - t[a]);
+    out[f] = speed(a, b, t[b] - t[a], Vec3::Zero());
   }
   return out;
 }
@@ -194,9 +195,9 @@ std::string format(const char* f, double v) {
 }
 
 // A metric's value for the table, in the unit an animator reads it in.
-std::string table_value(const MetricInfo& m, double v) {
+std::string table_value(const MetricInfo& m, double v, const ReportUnits& u) {
   const std::string units = m.units;
-  if (units == "m") return format("%.2f mm", v * 1000.0);
+  if (units == "m") return format(u.metres ? "%.2f" : "%.3f", v * u.table_scale) + " " + u.length;
   if (units == "rad") return format("%.2f deg", v * 180.0 / 3.14159265358979323846);
   if (units == "rad/s^2") return format("%.1f rad/s2", v);
   if (std::string(m.name) == "max_bone_length_change") return format("%.3f %%", v * 100.0);
@@ -274,7 +275,6 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
     return Error{"quality report: needs at least 2 frames of source and baked poses"};
 
   QualityReport r;
-  r.looping = frames_loop(in.source_frames, joints);
   const std::vector<GuessedLeg> guessed = guess_legs(skeleton);
 
   int plant_index = -1;
@@ -357,10 +357,18 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
     if (foot.toe >= 0) mf.points.push_back(BonePoint{foot.toe, Vec3::Zero()});
     metric_feet.push_back(std::move(mf));
   }
+  // The seam as FootPlant plans it: a root-motion loop counts on a ground one travel leaves the
+  // same.
+  const Ground plane = Ground::check_plane_normal(ground.normal)
+                           ? Ground::plane(ground.height, ground.normal)
+                           : Ground::plane(ground.height, Vec3::UnitY());
+  const ClipLoop loop = clip_loop(skeleton, in.source_frames, r.surface ? &*r.surface : &plane);
+  r.looping = loop.looping;
   ContactDetectionInput detect;
   detect.skeleton = &skeleton;
   detect.times = in.times;
   detect.looping = r.looping;
+  detect.loop_travel = loop.travel;
   detect.ground = ground;
   detect.feet = metric_feet;
 
@@ -478,8 +486,8 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
         s.baked_height.push_back(height_above(ground, bp[f]));
       }
     }
-    s.source_speed = ground_speeds(sp, in.times, r.source_ground, r.looping);
-    s.baked_speed = ground_speeds(bp, in.times, r.baked_ground, r.looping);
+    s.source_speed = ground_speeds(sp, in.times, r.source_ground, r.looping, loop.travel);
+    s.baked_speed = ground_speeds(bp, in.times, r.baked_ground, r.looping, loop.travel);
     r.planted_height.push_back(planted);
     r.series.push_back(std::move(s));
   }
@@ -534,6 +542,26 @@ Result<MeasuredBake> measure_bake(const Clip& source, const CompiledGraph& graph
   return out;
 }
 
+ReportUnits report_units(const Skeleton& skeleton) {
+  ReportUnits u;
+  std::vector<Mat4> model(skeleton.joint_count());
+  local_to_model(skeleton, skeleton.rest, model);
+  Vec3 lo = Vec3::Constant(std::numeric_limits<float>::max()), hi = -lo;
+  for (const Mat4& m : model) {
+    const Vec3 p = m.block<3, 1>(0, 3);
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  u.extent = model.empty() || !(hi - lo).allFinite() ? 0.0f : (hi - lo).norm();
+  if (u.extent > ReportUnits::max_metres_extent) {
+    u.metres = false;
+    u.table_scale = 1.0;
+    u.length = "units";
+    u.speed = "units/s";
+  }
+  return u;
+}
+
 ojson quality_json(const QualityReport& r, const Skeleton& s) {
   ojson j = ojson::object();
   j["feet_from"] = r.feet_from;
@@ -550,6 +578,7 @@ ojson quality_json(const QualityReport& r, const Skeleton& s) {
   }
   j["feet"] = std::move(feet);
   j["looping"] = r.looping;
+  j["length_units"] = report_units(s).metres ? "m" : "model units";
   j["ground"] = {{"from", r.ground_from},
                  {"height", r.source_ground.height},
                  {"normal", vec3_json(r.source_ground.normal)}};
@@ -591,14 +620,18 @@ ojson quality_json(const QualityReport& r, const Skeleton& s) {
 }
 
 std::string quality_table(const QualityReport& r, const Skeleton& s) {
+  const ReportUnits units = report_units(s);
   std::string feet;
   for (const ReportFoot& f : r.feet) feet += (feet.empty() ? "" : ", ") + s.names[f.ankle];
   std::string out = "  feet " + (feet.empty() ? std::string("none") : feet) + " (" + r.feet_from +
                     "); " + std::to_string(r.contacts.size()) + " contacts (" + r.contacts_from +
-                    "); ground speed " + format("%.3f", r.source_ground.velocity.norm()) +
-                    " m/s source, " + format("%.3f", r.baked_ground.velocity.norm()) +
-                    " m/s baked" + (r.surface ? "; ground: " + r.ground_from : std::string()) +
-                    "\n";
+                    "); ground speed " + format("%.3f", r.source_ground.velocity.norm()) + " " +
+                    units.speed + " source, " + format("%.3f", r.baked_ground.velocity.norm()) +
+                    " " + units.speed + " baked" +
+                    (r.surface ? "; ground: " + r.ground_from : std::string()) + "\n";
+  if (!units.metres)
+    out += "  lengths in model units: the skeleton spans " + format("%.1f", units.extent) +
+           " units at rest, too large for metres\n";
   char line[160];
   std::snprintf(line, sizeof line, "  %-30s %16s %16s\n", "metric", "source", "baked");
   out += line;
@@ -610,8 +643,8 @@ std::string quality_table(const QualityReport& r, const Skeleton& s) {
       continue;
     if (name == "contacts" || name == "mean_target_error") continue;
     std::snprintf(line, sizeof line, "  %-30s %16s %16s\n", m.label,
-                  table_value(m, *metric_value(r.source, name)).c_str(),
-                  table_value(m, *metric_value(r.baked, name)).c_str());
+                  table_value(m, *metric_value(r.source, name), units).c_str(),
+                  table_value(m, *metric_value(r.baked, name), units).c_str());
     out += line;
   }
   return out;

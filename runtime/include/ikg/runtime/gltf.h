@@ -97,8 +97,8 @@ std::size_t written_key_count(const Skeleton& skeleton, const BakedClip& baked);
 // by the output's extension. Writes to a temporary file renamed into place.
 Status write_gltf(const GltfDocument& document, std::span<const BakedClip> clips,
                   const std::filesystem::path& output);
-// The same from clips encoded before (encode_clip, with this `output`): the same bytes.
-Status write_gltf(const GltfDocument& document, std::span<const EncodedClip> clips,
+// write_gltf from clips encoded before (encode_clip, with this `output`): the same bytes.
+Status write_encoded_gltf(const GltfDocument& document, std::span<const EncodedClip> clips,
                   const std::filesystem::path& output);
 
 }  // namespace ikg
