@@ -21,38 +21,9 @@ namespace fs = std::filesystem;
 
 constexpr int input_count = 16;
 
-// 16 copies of the bundled walker in a temporary folder, and a folder for the baked copies.
-struct Library {
-  fs::path dir;
-  std::vector<std::string> inputs;
-  Library() {
-    dir = fs::temp_directory_path() / ("ikg-cli-bench-" + std::to_string(getpid()));
-    fs::create_directories(dir / "in");
-    fs::create_directories(dir / "out");
-    for (int i = 0; i < input_count; ++i) {
-      const fs::path p = dir / "in" / ("walk" + std::to_string(i) + ".glb");
-      fs::copy_file(IKG_SAMPLE_WALKER, p, fs::copy_options::overwrite_existing);
-      inputs.push_back(p.string());
-    }
-  }
-  ~Library() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
-
-// Wall time of one `ikgraph bake` process, start to exit.
-double bake_seconds(const Library& l, int jobs) {
-  // The walk (1.2 s) at 1000 fps: 1201 frames per input, as a 20 s clip at 60 fps, so that the
-  // bake is the larger part, as in a library of long takes; loading and writing are timed too.
-  std::vector<std::string> args = {IKGRAPH_EXE, "bake",
-                                   IKG_SOURCE_DIR "/samples/graphs/walker_foot_plant.json",
-                                   "--fps", "1000", "--output-dir", (l.dir / "out").string(),
-                                   "--jobs", std::to_string(jobs)};
-  for (const std::string& in : l.inputs) {
-    args.push_back("--input");
-    args.push_back(in);
-  }
+// Runs ikgraph with `args` (stdout to /dev/null) and returns its wall time, start to exit.
+double run_seconds(std::vector<std::string> args) {
+  args.insert(args.begin(), IKGRAPH_EXE);
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -69,14 +40,67 @@ double bake_seconds(const Library& l, int jobs) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   posix_spawn_file_actions_destroy(&actions);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
-    throw std::runtime_error("ikgraph bake failed in the benchmark");
+    throw std::runtime_error("ikgraph failed in the benchmark");
   return seconds;
 }
 
+// What is baked, in a temporary folder: 16 copies of the bundled walker, or (all_clips) one copy
+// holding 16 walk clips, each a bake of the one before with the root moved (walker_root_offset),
+// made by baking the file onto itself four times (1, 2, 4, 8, 16 clips).
+struct Library {
+  fs::path dir;
+  std::vector<std::string> inputs;
+  bool all_clips = false;
+  explicit Library(bool all) : all_clips(all) {
+    dir = fs::temp_directory_path() / ("ikg-cli-bench-" + std::to_string(getpid()));
+    fs::create_directories(dir / "in");
+    fs::create_directories(dir / "out");
+    if (!all_clips) {
+      for (int i = 0; i < input_count; ++i) {
+        const fs::path p = dir / "in" / ("walk" + std::to_string(i) + ".glb");
+        fs::copy_file(IKG_SAMPLE_WALKER, p, fs::copy_options::overwrite_existing);
+        inputs.push_back(p.string());
+      }
+      return;
+    }
+    fs::path from = IKG_SAMPLE_WALKER;
+    for (const char* suffix : {"_a", "_b", "_c", "_d"}) {
+      const fs::path to = dir / "in" / ("walk" + std::string(suffix) + ".glb");
+      run_seconds({"bake", IKG_SOURCE_DIR "/samples/graphs/walker_root_offset.json", "--input",
+                   from.string(), "--all-clips", "--suffix", suffix, "--output", to.string()});
+      from = to;
+    }
+    inputs.push_back(from.string());
+  }
+  ~Library() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
+// One `ikgraph bake` of the library on `jobs` threads. The walk (1.2 s) at 1000 fps: 1201 frames
+// per clip, as a 20 s clip at 60 fps, so that the bake is the larger part, as in a library of long
+// takes; loading and writing are timed too.
+double bake_seconds(const Library& l, int jobs) {
+  std::vector<std::string> args = {"bake", IKG_SOURCE_DIR "/samples/graphs/walker_foot_plant.json",
+                                   "--fps", "1000", "--jobs", std::to_string(jobs)};
+  for (const std::string& in : l.inputs) {
+    args.push_back("--input");
+    args.push_back(in);
+  }
+  if (l.all_clips) {
+    args.insert(args.end(), {"--all-clips", "--output", (l.dir / "out" / "all.glb").string()});
+  } else {
+    args.insert(args.end(), {"--output-dir", (l.dir / "out").string()});
+  }
+  return run_seconds(std::move(args));
+}
+
 // --jobs 1 and --jobs 2 alternating, so that the machine's load falls on both alike; the time is
-// the two-job run's and `speedup` the one-job time over it.
+// the two-job run's and `speedup` the one-job time over it. Argument: 0 for 16 inputs, 1 for
+// --all-clips of one 16-clip input.
 void BM_CliBakeSpeedup(benchmark::State& state) {
-  const Library library;
+  const Library library(state.range(0) != 0);
   bake_seconds(library, 1);  // the page cache holds the program, plugin and inputs
   double one = 0.0, two = 0.0;
   for (auto _ : state) {
@@ -88,6 +112,12 @@ void BM_CliBakeSpeedup(benchmark::State& state) {
   state.counters["jobs1_ms"] = benchmark::Counter(1e3 * one, benchmark::Counter::kAvgIterations);
   state.counters["speedup"] = one / two;
 }
-BENCHMARK(BM_CliBakeSpeedup)->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_CliBakeSpeedup)
+    ->ArgName("all_clips")
+    ->Arg(0)
+    ->Arg(1)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
 
 }  // namespace
