@@ -273,14 +273,15 @@ TEST_CASE("resample's --fps and a spec's fps are rates in [1, 1000] frames per s
 TEST_CASE("ikgraph test --update-snapshots replaces a snapshot whole, or fails", "[tools][cli]") {
   ikg::test::TempDir dir;
   ikg::test::write_file(dir / "x.test.json", spec_text("", R"({"snapshot": "snap.json"})"));
-  ikg::test::write_file(dir / "snap.json", "old\n");
+  const std::string old_snapshot = "{\"ikgraph_snapshot\": 1}\n";
+  ikg::test::write_file(dir / "snap.json", old_snapshot);
   // A second name for the old file: written in place (a crash mid-write tears it), the new bytes
   // show through both names; renamed into place, the old file keeps its bytes under the other.
   fs::create_hard_link(dir / "snap.json", dir / "old.json");
   const auto r = run_ikgraph("test " + quoted(dir / "x.test.json") + " --update-snapshots");
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
-  CHECK(ikg::test::read_file(dir / "old.json") == "old\n");
+  CHECK(ikg::test::read_file(dir / "old.json") == old_snapshot);
   CHECK(ikg::test::read_file(dir / "snap.json").starts_with("{"));
   // Nothing else left beside it, and what was written checks.
   std::vector<std::string> names;
@@ -331,10 +332,30 @@ TEST_CASE("ikgraph test --update-snapshots never writes over a file the test rea
   const auto r = run_ikgraph("test " + quoted(dir / "y.test.json") + " --update-snapshots");
   check_rejected(r, "nodes.plant.ground_heightfield");
   CHECK(ikg::test::read_file(dir / "terrain" / "h.exr") == heightfield);
-  // A snapshot of its own is still written.
+  // Nor a buffer of a .gltf input, nor any other file that is not a snapshot already.
+  if (const auto simple = ikg::test::asset("SimpleSkin/SimpleSkin.gltf")) {
+    for (const auto& e : fs::directory_iterator(simple->parent_path()))
+      fs::copy_file(e.path(), dir / e.path().filename());
+    const std::string buffer = ikg::test::read_file(dir / "skinAnimation.bin");
+    ikg::test::write_file(dir / "z.test.json",
+                          "{\"ikgraph_test\": 1, \"input\": \"SimpleSkin.gltf\", \"graph\": "
+                          "\"g.json\", \"expect\": [{\"snapshot\": \"skinAnimation.bin\"}]}");
+    check_rejected(run_ikgraph("test " + quoted(dir / "z.test.json") + " --update-snapshots"),
+                   "z.test.json: expect[0].snapshot");
+    CHECK(ikg::test::read_file(dir / "skinAnimation.bin") == buffer);
+  } else {
+    WARN("skipped the .gltf buffer case: shared glTF assets not found");
+  }
+  ikg::test::write_file(dir / "notes.txt", "mine\n");
+  ikg::test::write_file(dir / "x.test.json", spec("g.json", "notes.txt"));
+  check_rejected(run_ikgraph("test " + quoted(dir / "x.test.json") + " --update-snapshots"),
+                 "notes.txt exists and is not a snapshot file");
+  CHECK(ikg::test::read_file(dir / "notes.txt") == "mine\n");
+  // A snapshot of its own is still written, and rewritten.
   ikg::test::write_file(dir / "x.test.json", spec("g.json", "snap.json"));
   CHECK(run_ikgraph("test " + quoted(dir / "x.test.json") + " --update-snapshots").exit_code == 0);
   CHECK(ikg::test::read_file(dir / "snap.json").starts_with("{"));
+  CHECK(run_ikgraph("test " + quoted(dir / "x.test.json") + " --update-snapshots").exit_code == 0);
 }
 
 TEST_CASE("ikgraph test: a damaged snapshot file is one line naming it", "[tools][cli]") {

@@ -487,6 +487,18 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
             return fail(Error{where + ".snapshot: " + path->string() + " is " + what +
                               ", not a snapshot; not overwritten"}),
                    false;
+        // Any other file it would replace must be a snapshot already: the path may name a
+        // buffer of the input (SimpleSkin.gltf's skinAnimation.bin), or anything else.
+        if (fs::exists(*path, same_ec)) {
+          std::ifstream old_file(*path);
+          const json old = fs::is_regular_file(*path, same_ec)
+                               ? json::parse(old_file, nullptr, false)
+                               : json();
+          if (!old.is_object() || !old.contains("ikgraph_snapshot") || old["ikgraph_snapshot"] != 1)
+            return fail(Error{where + ".snapshot: " + path->string() +
+                              " exists and is not a snapshot file; not overwritten"}),
+                   false;
+        }
         if (Status written = write_file_atomically(*path, now.dump(1) + "\n", "the snapshot");
             !written)
           return fail(written.error()), false;
