@@ -2021,14 +2021,23 @@ std::size_t written_key_count(const Skeleton& skeleton, const BakedClip& baked) 
   return keys;
 }
 
-Result<GltfDocument> load_gltf(const fs::path& path) {
+// Runs `body`, a build-path step that throws Failure, and returns its failure as an Error; any
+// other exception becomes one line naming `file`.
+namespace {
+template <class Body>
+auto guarded(const fs::path& file, Body&& body) -> decltype(body()) {
   try {
-    return load(path);
+    return body();
   } catch (const Failure& failure) {
     return Error{failure.message};
   } catch (const std::exception& e) {
-    return Error{one_line(path.string() + ": " + e.what())};
+    return Error{one_line(file.string() + ": " + e.what())};
   }
+}
+}  // namespace
+
+Result<GltfDocument> load_gltf(const fs::path& path) {
+  return guarded(path, [&]() -> Result<GltfDocument> { return load(path); });
 }
 
 Result<int> GltfDocument::find_skeleton(const std::string& name_or_index) const {
@@ -2045,30 +2054,22 @@ Result<int> GltfDocument::find_clip(const std::string& name_or_index) const {
 
 Result<EncodedClip> encode_clip(const GltfDocument& document, const BakedClip& baked,
                                 const fs::path& output, std::size_t index) {
-  try {
+  return guarded(output, [&]() -> Result<EncodedClip> {
     return encode(Reporter(output.string()), clip_element(index, baked.name), document, baked);
-  } catch (const Failure& failure) {
-    return Error{failure.message};
-  } catch (const std::exception& e) {
-    return Error{one_line(output.string() + ": " + e.what())};
-  }
+  });
 }
 
 Status write_encoded_gltf(const GltfDocument& document, std::span<const EncodedClip> clips,
-                  const fs::path& output) {
-  try {
+                          const fs::path& output) {
+  return guarded(output, [&]() -> Status {
     write(document, clips, output);
     return Ok{};
-  } catch (const Failure& failure) {
-    return Error{failure.message};
-  } catch (const std::exception& e) {
-    return Error{one_line(output.string() + ": " + e.what())};
-  }
+  });
 }
 
 Status write_gltf(const GltfDocument& document, std::span<const BakedClip> clips,
                   const fs::path& output) {
-  try {
+  return guarded(output, [&]() -> Status {
     std::vector<EncodedClip> encoded;
     encoded.reserve(clips.size());
     const Reporter report(output.string());
@@ -2076,11 +2077,7 @@ Status write_gltf(const GltfDocument& document, std::span<const BakedClip> clips
       encoded.push_back(encode(report, clip_element(c, clips[c].name), document, clips[c]));
     write(document, encoded, output);
     return Ok{};
-  } catch (const Failure& failure) {
-    return Error{failure.message};
-  } catch (const std::exception& e) {
-    return Error{one_line(output.string() + ": " + e.what())};
-  }
+  });
 }
 
 }  // namespace ikg

@@ -7,23 +7,12 @@
 #include <vector>
 
 #include "ikg/runtime/foot_contacts.h"
+#include "support/two_feet_skeleton.h"
 
 namespace {
 
 using namespace ikg;
 
-// Root (joint 0) with two feet (joints 1 and 2) as children, translation only.
-Skeleton two_feet() {
-  Skeleton s;
-  s.names = {"root", "foot_l", "foot_r"};
-  s.parents = {-1, 0, 0};
-  s.subtree_end = {3, 2, 3};
-  s.rest.assign(3, Transform{});
-  s.inverse_bind.assign(3, Mat4::Identity());
-  s.gltf_node = {0, 1, 2};
-  s.in_skin = {1, 1, 1};
-  return s;
-}
 
 // One cycle of a walk along `direction` (horizontal, unit) at `speed`: the root travels, each foot
 // stands for 60% of the period then swings one step on, the right half a period behind, so the
@@ -68,7 +57,7 @@ Walk walk(float period, float speed, const Vec3& direction, float turn) {
 
 TEST_CASE("clip_loop finds a root-motion loop's travel and rejects what does not repeat",
           "[runtime]") {
-  const Skeleton s = two_feet();
+  const Skeleton s = test::two_feet_skeleton();
   std::mt19937 rng(6);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
   for (int trial = 0; trial < 20; ++trial) {
@@ -121,7 +110,7 @@ TEST_CASE("clip_loop finds a root-motion loop's travel and rejects what does not
 
 TEST_CASE("a root-motion loop's contact over the seam is one contact given its travel",
           "[runtime]") {
-  const Skeleton s = two_feet();
+  const Skeleton s = test::two_feet_skeleton();
   // 1 s at 1.2 m/s: the right foot stands from 0.5 s to 1.1 s, over the end.
   const Walk w = walk(1.0f, 1.2f, Vec3::UnitZ(), 0.0f);
   const ClipLoop loop = clip_loop(s, w.frames);

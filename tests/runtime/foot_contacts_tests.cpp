@@ -11,6 +11,7 @@
 #include "ikg/runtime/gltf.h"
 #include "ikg/runtime/sampling.h"
 #include "support/test_support.h"
+#include "support/two_feet_skeleton.h"
 
 namespace {
 
@@ -18,18 +19,6 @@ using namespace ikg;
 
 constexpr float pi = 3.14159265358979f;
 
-// Root (joint 0) with two feet (joints 1 and 2) as children, translation only.
-Skeleton two_feet() {
-  Skeleton s;
-  s.names = {"root", "foot_l", "foot_r"};
-  s.parents = {-1, 0, 0};
-  s.subtree_end = {3, 2, 3};
-  s.rest.assign(3, Transform{});
-  s.inverse_bind.assign(3, Mat4::Identity());
-  s.gltf_node = {0, 1, 2};
-  s.in_skin = {1, 1, 1};
-  return s;
-}
 
 // A walk cycle along +Z: each foot is in stance for `stance` of the period (y = ankle height,
 // standing still in the world, or sliding back at the walking speed when in place), then swings
@@ -125,7 +114,7 @@ TEST_CASE("contacts match the stance phases of random gaits, root motion and in 
           "[runtime]") {
   std::mt19937 rng(20261215);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
-  const Skeleton s = two_feet();
+  const Skeleton s = test::two_feet_skeleton();
   for (int trial = 0; trial < 40; ++trial) {
     Gait g;
     g.period = 0.8f + 0.6f * u(rng);
@@ -188,7 +177,7 @@ TEST_CASE("contacts match the stance phases of random gaits, root motion and in 
 
 TEST_CASE("a contact over the seam of a looping clip is one contact, and metrics_contacts splits it",
           "[runtime]") {
-  const Skeleton s = two_feet();
+  const Skeleton s = test::two_feet_skeleton();
   Gait g;  // the right foot's stance starts half way and runs over the end
   const std::vector<float> times = g.times();
   const std::vector<Transform> frames = g.poses();
@@ -226,7 +215,7 @@ TEST_CASE("a contact over the seam of a looping clip is one contact, and metrics
 
 TEST_CASE("hysteresis keeps a noisy stance whole, short contacts drop, short gaps close",
           "[runtime]") {
-  const Skeleton s = two_feet();
+  const Skeleton s = test::two_feet_skeleton();
   const int n = 61;
   std::vector<float> times;
   for (int f = 0; f < n; ++f) times.push_back(static_cast<float>(f) / 30.0f);
@@ -276,7 +265,7 @@ TEST_CASE("hysteresis keeps a noisy stance whole, short contacts drop, short gap
 }
 
 TEST_CASE("bad detection input is one error naming the field", "[runtime]") {
-  const Skeleton s = two_feet();
+  const Skeleton s = test::two_feet_skeleton();
   Gait g;
   const std::vector<float> times = g.times();
   const std::vector<Transform> frames = g.poses();
@@ -398,7 +387,7 @@ TEST_CASE("the in-place walks of CesiumMan and Fox have a walking speed and two 
 // max_speed and (1 + hysteresis) x max_speed, without it the contact breaks.
 TEST_CASE("a foot on the ground sliding faster than max_speed is not planted, with hysteresis",
           "[runtime]") {
-  const Skeleton s = two_feet();
+  const Skeleton s = test::two_feet_skeleton();
   const int n = 61;
   std::vector<float> times;
   for (int f = 0; f < n; ++f) times.push_back(static_cast<float>(f) / 30.0f);
