@@ -81,9 +81,13 @@ struct Library {
 // One `ikgraph bake` of the library on `jobs` threads. The walk (1.2 s) at 1000 fps: 1201 frames
 // per clip, as a 20 s clip at 60 fps, so that the bake is the larger part, as in a library of long
 // takes; loading and writing are timed too.
-double bake_seconds(const Library& l, int jobs) {
-  std::vector<std::string> args = {"bake", IKG_SOURCE_DIR "/samples/graphs/walker_foot_plant.json",
-                                   "--fps", "1000", "--jobs", std::to_string(jobs)};
+// `full_body`: the full-body graph (FullBodyIK legs and balance), about ten times the work per
+// frame of the two-bone graph, whose bake is light next to loading and writing.
+double bake_seconds(const Library& l, int jobs, bool full_body) {
+  const std::string graph =
+      std::string(IKG_SOURCE_DIR "/samples/graphs/") +
+      (full_body ? "walker_foot_plant_full_body.json" : "walker_foot_plant.json");
+  std::vector<std::string> args = {"bake", graph, "--fps", "1000", "--jobs", std::to_string(jobs)};
   for (const std::string& in : l.inputs) {
     args.push_back("--input");
     args.push_back(in);
@@ -97,15 +101,16 @@ double bake_seconds(const Library& l, int jobs) {
 }
 
 // --jobs 1 and --jobs 2 alternating, so that the machine's load falls on both alike; the time is
-// the two-job run's and `speedup` the one-job time over it. Argument: 0 for 16 inputs, 1 for
-// --all-clips of one 16-clip input.
+// the two-job run's and `speedup` the one-job time over it. Arguments: all_clips 0 for 16 inputs,
+// 1 for --all-clips of one 16-clip input; full_body 0 for the two-bone graph, 1 for full body.
 void BM_CliBakeSpeedup(benchmark::State& state) {
   const Library library(state.range(0) != 0);
-  bake_seconds(library, 1);  // the page cache holds the program, plugin and inputs
+  const bool full_body = state.range(1) != 0;
+  bake_seconds(library, 1, full_body);  // the page cache holds the program, plugin and inputs
   double one = 0.0, two = 0.0;
   for (auto _ : state) {
-    one += bake_seconds(library, 1);
-    const double t = bake_seconds(library, 2);
+    one += bake_seconds(library, 1, full_body);
+    const double t = bake_seconds(library, 2, full_body);
     two += t;
     state.SetIterationTime(t);
   }
@@ -113,9 +118,8 @@ void BM_CliBakeSpeedup(benchmark::State& state) {
   state.counters["speedup"] = one / two;
 }
 BENCHMARK(BM_CliBakeSpeedup)
-    ->ArgName("all_clips")
-    ->Arg(0)
-    ->Arg(1)
+    ->ArgNames({"all_clips", "full_body"})
+    ->ArgsProduct({{0, 1}, {0, 1}})
     ->UseManualTime()
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0);

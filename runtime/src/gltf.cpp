@@ -16,7 +16,6 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
-#include <iterator>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -108,14 +107,25 @@ std::optional<Bytes> read_bytes(const fs::path& path, std::string* why) {
     *why = "not a regular file";
     return std::nullopt;
   }
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) {
     *why = std::string("cannot open: ") + std::strerror(errno);
     return std::nullopt;
   }
-  Bytes bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) {
+  // Sized once and read in one call: filled through a stream iterator, the buffer grew a byte at a
+  // time, and reading was a fifth of loading a file.
+  const std::streamoff size = in.tellg();
+  if (size < 0 || !in.seekg(0)) {
     *why = "read error";
+    return std::nullopt;
+  }
+  Bytes bytes(static_cast<std::size_t>(size));
+  if (!in.read(reinterpret_cast<char*>(bytes.data()), size)) {
+    *why = "read error";
+    return std::nullopt;
+  }
+  if (in.peek() != std::ifstream::traits_type::eof()) {
+    *why = "read error: the file grew while it was read";
     return std::nullopt;
   }
   return bytes;
@@ -1683,8 +1693,7 @@ EncodedClip encode(const Reporter& report, const std::string& element, const Glt
                                                         : bytes);
 
   const float time_min = baked.times.front(), time_max = baked.times.back();
-  const auto add_accessor = [&](const std::vector<float>& values, std::uint8_t width,
-                                bool times) {
+  const auto add_accessor = [&](const std::vector<float>& values, std::uint8_t width, bool times) {
     EncodedClip::Accessor a;
     a.byte_offset = out.bytes.size();
     a.count = values.size() / width;
@@ -1966,8 +1975,7 @@ void write(const GltfDocument& doc, std::span<const EncodedClip> clips, const fs
   PendingFile bin(bin_path, "the buffer of " + output.filename().string());
   PendingFile gltf(output);
   if (has_bin) {
-    if (Status written = bin.write(parts); !written)
-      throw Failure{written.error().message};
+    if (Status written = bin.write(parts); !written) throw Failure{written.error().message};
   }
   if (Status written = gltf.write({text}); !written) throw Failure{written.error().message};
   if (has_bin)

@@ -1,5 +1,6 @@
 #include "bake_inputs.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cctype>
 #include <cstdio>
@@ -48,8 +49,8 @@ nlohmann::ordered_json node_report(const CompiledGraph& graph, const BakeResult&
       }
       values = nlohmann::ordered_json::array();  // Vec3 outputs: [x, y, z] per frame
       for (std::size_t i = 0; i < trace.values.size(); i += trace.width)
-        values.push_back(std::vector<float>(trace.values.begin() + i,
-                                            trace.values.begin() + i + trace.width));
+        values.push_back(
+            std::vector<float>(trace.values.begin() + i, trace.values.begin() + i + trace.width));
     }
     nodes.push_back({{"id", node.id},
                      {"type", node.descriptor().type},
@@ -191,7 +192,8 @@ void prepare(Pipeline& p, std::size_t i) {
     in.exrs = std::move(*paths);
     for (const auto& e : in.exrs) {
       const bool clash = fs::equivalent(o.input, e, ec) || fs::equivalent(o.graph, e, ec) ||
-                         e == fs::path(o.output) || (!o.report.empty() && e == fs::path(o.report)) ||
+                         e == fs::path(o.output) ||
+                         (!o.report.empty() && e == fs::path(o.report)) ||
                          (!o.html.empty() && e == fs::path(o.html));
       if (clash)
         return failed(Error{e.string() +
@@ -241,11 +243,10 @@ void bake_clip(Pipeline& p, std::size_t i, std::size_t k) {
     result.clip.source_clip = &job.document.clips[c.index];
     std::optional<ReducedBake> reduced;
     if (o.reduce_given) {
-      auto r = reduce_bake(clip, *graph, &job.graph_file, result, in.feet,
-                           parse_reduce_options(&o.reduce, o.reduce_contacts_given
-                                                               ? &o.reduce_contacts
-                                                               : nullptr)
-                               .value());
+      auto r = reduce_bake(
+          clip, *graph, &job.graph_file, result, in.feet,
+          parse_reduce_options(&o.reduce, o.reduce_contacts_given ? &o.reduce_contacts : nullptr)
+              .value());
       if (!r) return Error{o.input + ": " + clip.name + ": " + r.error().message};
       reduced = std::move(*r);
     }
@@ -322,13 +323,14 @@ void write(Pipeline& p, std::size_t i) {
       in.lines += c.lines;
     }
 
-    if (auto written = write_encoded_gltf(job.document, encoded, o.output); !written) return written;
+    if (auto written = write_encoded_gltf(job.document, encoded, o.output); !written)
+      return written;
     in.written.emplace_back(o.output);
     if (fs::path(o.output).extension() == ".gltf")  // and its buffer, beside it
       in.written.push_back(fs::path(o.output).replace_extension(".bin"));
     for (std::size_t k = 0; k < in.exrs.size(); ++k) {
-      if (auto written = write_animation_texture(in.exrs[k], job.target_skeleton(), baked[k],
-                                                 in.clips[k].fps);
+      if (auto written =
+              write_animation_texture(in.exrs[k], job.target_skeleton(), baked[k], in.clips[k].fps);
           !written)
         return written;
       in.written.push_back(in.exrs[k]);
@@ -360,8 +362,8 @@ void write(Pipeline& p, std::size_t i) {
         pages.push_back(HtmlClip{job.clips[c.index].name, baked[k].name, baked[k].times,
                                  c.measured->source_frames, baked[k].frames, &c.measured->report});
       }
-      const std::string title = "ikgraph bake: " + fs::path(o.graph).filename().string() +
-                                " on " + fs::path(o.input).filename().string();
+      const std::string title = "ikgraph bake: " + fs::path(o.graph).filename().string() + " on " +
+                                fs::path(o.input).filename().string();
       if (auto written = write_file_atomically(
               o.html, html_report(title, job.target_skeleton(), pages), "the report");
           !written)
@@ -382,14 +384,18 @@ void write(Pipeline& p, std::size_t i) {
 }  // namespace
 
 int bake_inputs(std::span<const BakeCommandOptions> inputs, int threads) {
-  // The plugins load on this thread, once, before any task compiles a graph.
-  if (auto registry = node_registry(); !registry) return fail(registry.error());
   Pipeline p;
   p.inputs = std::vector<InputBake>(inputs.size());
   const BakeCommandOptions& first = inputs.front();
   p.bake_options.fps = first.fps;
   p.bake_options.timing = !first.report.empty();
   p.bake_options.frames_done = &p.frames_done;
+  // The first task loads the plugins, while the other threads load the first inputs (prepare
+  // waits for the plugins before it compiles). A plugin that fails is input 0's error.
+  p.queue.push(0, [] { (void)node_registry(); });
+  // Each thread but one loads an input ahead of the bakes, so that at the end the last inputs bake
+  // side by side instead of one thread loading, baking and writing the last input alone.
+  const std::size_t ahead = static_cast<std::size_t>(std::max(threads, 1) - 1);
   for (std::size_t i = 0; i < inputs.size(); ++i) {
     p.inputs[i].o = &inputs[i];
     // What every input writes whatever its contents; clashes among these are refused before
@@ -398,7 +404,7 @@ int bake_inputs(std::span<const BakeCommandOptions> inputs, int threads) {
       if (!f->empty()) claim(p, i, *f);
     if (fs::path(inputs[i].output).extension() == ".gltf")
       claim(p, i, fs::path(inputs[i].output).replace_extension(".bin"));
-    p.queue.push(i, [&p, i] { prepare(p, i); });
+    p.queue.push(i > ahead ? i - ahead : 0, [&p, i] { prepare(p, i); });
   }
 
   ProgressBar bar;

@@ -8,11 +8,13 @@ namespace ikg::cli {
 Result<std::unique_ptr<GraphJob>> prepare_graph(const std::filesystem::path& graph_path,
                                                 const std::filesystem::path& input,
                                                 const std::string& skin) {
+  // The files first: another thread may still be loading the plugins. A plugin that failed to
+  // load is still the error reported first.
+  auto graph_file = load_graph(graph_path);
+  auto loaded = graph_file ? load_gltf(input) : Result<GltfDocument>(graph_file.error());
   auto registry = node_registry();
   if (!registry) return registry.error();
-  auto graph_file = load_graph(graph_path);
   if (!graph_file) return graph_file.error();
-  auto loaded = load_gltf(input);
   if (!loaded) return loaded.error();
 
   auto job = std::make_unique<GraphJob>();
@@ -48,20 +50,26 @@ std::vector<std::filesystem::path>& plugin_paths() {
 }
 
 Result<const NodeRegistry*> node_registry() {
-  // Plugins stay loaded for the process: their descriptors and factories live in the modules.
-  static NodeRegistry registry;
-  static PluginSet plugins;
-  static std::optional<Error> error;
-  static bool loaded = false;
-  if (!loaded) {
-    loaded = true;
-    register_core_nodes(registry);
-    auto found = load_plugins(plugin_paths(), executable_dir(), registry);
-    if (found) plugins = std::move(*found);
-    else error = found.error();
-  }
-  if (error) return *error;
-  return &registry;
+  struct Loaded {
+    NodeRegistry registry;
+    PluginSet plugins;
+    std::optional<Error> error;
+  };
+  // Loaded by the first thread that asks (a bake's first task); the others wait for it. Never
+  // destroyed: the plugins stay loaded for the process, and their descriptors and factories live
+  // in the modules.
+  static const Loaded* const loaded = [] {
+    auto* l = new Loaded;
+    register_core_nodes(l->registry);
+    auto found = load_plugins(plugin_paths(), executable_dir(), l->registry);
+    if (found)
+      l->plugins = std::move(*found);
+    else
+      l->error = found.error();
+    return l;
+  }();
+  if (loaded->error) return *loaded->error;
+  return &loaded->registry;
 }
 
 std::vector<std::pair<std::filesystem::path, std::string>> files_read_by(const GraphFile& graph) {
