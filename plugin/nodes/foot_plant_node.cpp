@@ -497,18 +497,23 @@ class FootPlantNode final : public SkeletalControl {
       const FootAtTime at = foot_at(plan_, static_cast<int>(k), t);
       const auto& contacts = plan_.contacts[k];
       float lift = lift_at(source - drift);
+      // The planned rise (plan_terrain_rise) in the foot's lift. The pelvis follows the ground
+      // only: a contact that rises to clear an edge bends its own knee, while the pelvis raised
+      // with it would stretch the other leg as it lands (terrain steps, plant_at mean: 1.23x).
+      float rise = 0.0f;
       if (!contacts.empty() && ground_.kind() == Ground::Kind::heightfield) {
         // In the swing, ease from the last plant's ground offset and rise to the next one's (or
         // to the ground where the foot is at the clip's ends), so that a step edge under the
         // swinging foot does not make it jump: the same quintic as the plant weight, so the
         // height's velocity and acceleration stay continuous where the swing meets the plants.
-        const float la = lift_at(swing_from(plan_, static_cast<int>(k), at)) +
-                         rise_from(plan_, static_cast<int>(k), at);
-        const float lb = lift_at(swing_to(plan_, static_cast<int>(k), at)) +
-                         rise_to(plan_, static_cast<int>(k), at);
+        const float la = lift_at(swing_from(plan_, static_cast<int>(k), at));
+        const float lb = lift_at(swing_to(plan_, static_cast<int>(k), at));
+        const float ra = rise_from(plan_, static_cast<int>(k), at);
+        const float rb = rise_to(plan_, static_cast<int>(k), at);
         lift = la + (lb - la) * at.swing;
+        rise = ra + (rb - ra) * at.swing;
       }
-      Vec3 target = source + up * lift;
+      Vec3 target = source + up * (lift + rise);
       if (carry_offsets_) {
         // plant_at mean: the swing moves off the source by what the plants at its ends move it
         // (swing_offset), so the ease toward the plant bridges only the source's own slide, as at
@@ -528,8 +533,7 @@ class FootPlantNode final : public SkeletalControl {
         const float ground_here = ground_.height_at(c.ground_position.x(), c.ground_position.z());
         const float above = (hold_height_ ? c.ground_position.y() : source.y()) - source_ground_;
         planted.y() = ground_here + above + c.rise;
-        const float plant_lift = ground_here - source_ground_ + c.rise;
-        lift += (plant_lift - lift) * at.weight;
+        lift += (ground_here - source_ground_ - lift) * at.weight;
         target += (planted - target) * at.weight;
         normal = ground_.normal_at(c.ground_position.x(), c.ground_position.z());
       }
