@@ -189,9 +189,9 @@ Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span
         for (int s = 0; s <= steps; ++s)
           sum += ground_point(c.start + length * static_cast<float>(s) / static_cast<float>(steps));
         c.ground_position = sum / static_cast<float>(steps + 1);
-        c.arrival_offset = c.ground_position - ground_point(c.start);
-        c.departure_offset = c.ground_position - ground_point(c.start + length);
       }
+      c.arrival_offset = c.ground_position - ground_point(c.start);
+      c.departure_offset = c.ground_position - ground_point(c.start + length);
       // Ease windows: the blend time, at most half the gap to the neighbouring contacts.
       const bool has_prev = looping ? list.size() > 1 : i > 0;
       const bool has_next = looping ? list.size() > 1 : i + 1 < list.size();
@@ -215,6 +215,26 @@ Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span
     }
   }
   return plan;
+}
+
+void keep_departures_toward_hips(FootPlan& plan, const Skeleton& skeleton, const Clip& clip,
+                                 std::span<const int> feet, std::span<const int> hips) {
+  std::vector<Transform> local(idx(skeleton.joint_count()));
+  std::vector<Mat4> model(idx(skeleton.joint_count()));
+  SamplingCache cache;
+  for (std::size_t k = 0; k < feet.size() && k < hips.size() && k < plan.contacts.size(); ++k)
+    for (PlannedContact& c : plan.contacts[k]) {
+      sample(clip, skeleton, std::clamp(c.end, plan.start_time, plan.start_time + plan.period),
+             cache, local);
+      local_to_model(skeleton, local, model);
+      Vec3 toward =
+          Vec3(model[idx(hips[k])].col(3).head<3>()) - Vec3(model[idx(feet[k])].col(3).head<3>());
+      toward.y() = 0.0f;
+      if (!(toward.norm() > 1e-6f)) continue;
+      toward.normalize();
+      const float along = c.departure_offset.dot(toward);
+      if (along < 0.0f) c.departure_offset -= toward * along;
+    }
 }
 
 FootAtTime foot_at(const FootPlan& plan, int foot, float t) noexcept {

@@ -58,9 +58,10 @@ struct PlannedContact {
   // on one tread (max_tread_shift); 0 when it did not.
   float tread_shift = 0.0f;
   // The planted position less the source's contact point where the contact starts (arrival) and
-  // where it ends (departure), ground frame: zero with plant_at start. The swings carry these
-  // (swing_offset), so that the ease windows bridge only what they bridge at start, and the
-  // difference between the mean and where the source foot lands is spread over the whole swing.
+  // where it ends (departure), ground frame; arrival is zero with plant_at start. The swings carry
+  // these (swing_offset), so that the ease windows bridge only the source's slide within them and
+  // the rest is spread over the whole swing; FootPlant keeps of a departure only its part toward
+  // the hip (keep_departures_toward_hips), and its ease-out bridges the rest.
   Vec3 arrival_offset = Vec3::Zero();
   Vec3 departure_offset = Vec3::Zero();
 };
@@ -172,6 +173,17 @@ inline Vec3 planted_in_model(const FootPlan& plan, const PlannedContact& contact
     p -= plan.loop_travel * static_cast<float>(cycle);
   return p;
 }
+
+// Each contact's departure_offset less its part that points horizontally away from the foot's
+// hip where the contact ends. There the source leg pushes off behind the body, nearly straight: a
+// foot carried further from the hip through the swing stretches that knee as the foot lifts (a
+// written contact ending before the source's, plant_at mean: up to 1.19x the source's pops),
+// while the ease-out window, which bridges the part taken out, puts the foot back on the source
+// by then. The part toward the hip bends the knee and is carried: bridged in blend_time, its ease
+// ends where the source pushes off (the in-place walker, plant_at start: 1.104x).
+// feet and hips: the contact point and hip of each foot.
+void keep_departures_toward_hips(FootPlan& plan, const Skeleton& skeleton, const Clip& clip,
+                                 std::span<const int> feet, std::span<const int> hips);
 
 // The knee's hinge axis in the knee's own frame, over the whole clip: the mean normal of the
 // hip -> knee -> ankle plane, each frame weighted by the sine of its bend (a straight leg's plane

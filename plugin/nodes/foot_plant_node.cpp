@@ -289,7 +289,6 @@ class FootPlantNode final : public SkeletalControl {
     soften_ = ctx.param<PinType::float_>("soften");
     FootPlanSettings settings = compile_plan_settings(ctx);
     source_ground_ = settings.source_ground;
-    carry_offsets_ = settings.plant_at == PlantAt::mean;
 
     auto ground = compile_ground(ctx, "ground_");
     if (ground) ground_ = *ground;
@@ -330,6 +329,11 @@ class FootPlantNode final : public SkeletalControl {
       return;
     }
     plan_ = std::move(*plan);
+    {
+      std::vector<int> hips;
+      for (const Leg& leg : legs_) hips.push_back(leg.hip);
+      keep_departures_toward_hips(plan_, skeleton, *clip, points, hips);
+    }
     // On terrain, each contact's height is planned over the whole contact, so that a toe reaching
     // over a step's edge lifts the foot for all of it, eased in through the swing before it.
     if (ground_.kind() == Ground::Kind::heightfield) {
@@ -514,12 +518,12 @@ class FootPlantNode final : public SkeletalControl {
         rise = ra + (rb - ra) * at.swing;
       }
       Vec3 target = source + up * (lift + rise);
-      if (carry_offsets_) {
-        // plant_at mean: the swing moves off the source by what the plants at its ends move it
-        // (swing_offset), so the ease toward the plant bridges only the source's own slide, as at
-        // start. Eased over the whole swing rather than over blend_time, where it popped the
-        // landing knee (CesiumMan: 1.19x the source's). Vertically only with hold_height:
-        // otherwise a plant keeps the source's height.
+      {
+        // The swing moves off the source by what the plants at its ends move it (swing_offset),
+        // eased over the whole swing, so that the ease windows bridge only the source's own slide
+        // in them: bridged in blend_time, the distance from where the source foot lands to a
+        // plant_at mean popped the landing knee (CesiumMan: 1.19x the source's). Vertically only
+        // with hold_height: otherwise a plant keeps the source's height.
         Vec3 offset = swing_offset(plan_, static_cast<int>(k), at);
         if (!hold_height_) offset.y() = 0.0f;
         target += offset;
@@ -802,7 +806,6 @@ class FootPlantNode final : public SkeletalControl {
   float max_pelvis_drop_ = 0.5f;
   bool shift_pelvis_ = false;
   bool hold_height_ = false;
-  bool carry_offsets_ = false;  // plant_at mean: swings carry the plants' offsets off the source
   float max_tread_shift_ = 0.025f;
   float soften_ = 1.0f;
   float source_ground_ = 0.0f;
