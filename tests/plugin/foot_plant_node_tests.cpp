@@ -114,14 +114,16 @@ std::vector<PlantedHeight> planted_heights(const BakeResult& out, const BakeResu
   return out_heights;
 }
 
+// looping: the clip loops, so pops are measured over its seam too (as bake --report does).
 MotionMetrics metrics(const Skeleton& s, const BakedClip& clip, const BakedClip* source,
-                      const std::vector<FootContact>& contacts, Vec3 velocity) {
+                      const std::vector<FootContact>& contacts, Vec3 velocity,
+                      bool looping = false) {
   MotionMetricsInput in;
   in.skeleton = &s;
   in.frames = clip.frames;
   in.times = clip.times;
   if (source) in.source_frames = source->frames;
-  in.looping = false;
+  in.looping = looping;
   in.ground.velocity = velocity;
   in.feet = {MetricsFoot{{BonePoint{s.find("foot_l"), Vec3::Zero()},
                           BonePoint{s.find("toe_l"), Vec3::Zero()}}},
@@ -268,11 +270,19 @@ TEST_CASE("FootPlant: an in-place walk, kept in place or turned into root motion
     CHECK(std::abs(velocity.x()) < 0.05f);
     const std::vector<FootContact> contacts = planted_runs(out, g);
     REQUIRE(contacts.size() >= 2);
-    const MotionMetrics before = metrics(s, src.clip, nullptr, contacts, velocity);
-    const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, output_velocity);
-    INFO("skate before " << before.total_skate << " after " << after.total_skate);
+    const MotionMetrics before = metrics(s, src.clip, nullptr, contacts, velocity, true);
+    const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, output_velocity, true);
+    INFO("skate before " << before.total_skate << " after " << after.total_skate << "; pops "
+                         << after.peak_angular_acceleration << " ("
+                         << s.names[after.peak_acceleration_joint] << ", frame "
+                         << after.peak_acceleration_frame << "; source "
+                         << before.peak_angular_acceleration << ")");
     CHECK(after.total_skate <= 0.1f * before.total_skate);
     CHECK(max_contact_skate(after) <= 1e-3f);
+    // No new pops. The source foot, slower than the ground at the end of its stance, is 46 mm
+    // behind the plant when the contact ends: bridged within blend_time, that ease ended where the
+    // source pushes off, and the knee popped (1.104x the source's in either output).
+    CHECK(after.peak_angular_acceleration <= 1.1f * before.peak_angular_acceleration);
     if (std::string(mode) == "root_motion") {
       CHECK(output_velocity.norm() == 0.0f);
       // The root travels forwards at the walking speed.
@@ -534,23 +544,27 @@ TEST_CASE(
   struct Case {
     std::string graph;
     float origin_z;
-    bool shift_off;  // the steps with max_tread_shift 0: contacts rise instead of moving
+    // Parameters set on the steps instead of the sample graph's own: max_tread_shift 0 (contacts
+    // rise instead of moving), plant_at mean.
+    std::string fields;
+    int raised;  // contacts standing higher than the source's float
   };
-  for (const auto& [graph, origin_z, shift_off] :
-       {Case{"walker_terrain_slope", -1.0f, false}, Case{"walker_terrain_steps", -3.6f, false},
-        Case{"walker_terrain_steps", -3.6f, true}}) {
-    INFO(graph << (shift_off ? ", max_tread_shift 0" : ""));
+  for (const auto& [graph, origin_z, fields, expected_raised] :
+       {Case{"walker_terrain_slope", -1.0f, "", 0}, Case{"walker_terrain_steps", -3.6f, "", 0},
+        Case{"walker_terrain_steps", -3.6f, R"("max_tread_shift": 0)", 2},
+        Case{"walker_terrain_steps", -3.6f, R"("plant_at": "mean")", 1}}) {
+    INFO(graph << ", " << fields);
     Heightfield placed = *field;
     placed.origin.y() = origin_z;
     auto ground = Ground::heightfield(placed);
     REQUIRE(ground);
     auto file =
-        shift_off
-            ? parse_graph(graph_text("", R"("ground": "heightfield", "ground_heightfield": ")" +
+        fields.empty()
+            ? load_graph(samples / "graphs" / (graph + ".json"))
+            : parse_graph(graph_text("", R"("ground": "heightfield", "ground_heightfield": ")" +
                                              (samples / "terrain.exr").string() +
-                                             R"(", "ground_origin_z": -3.6, "max_tread_shift": 0)"),
-                          "steps_no_shift")
-            : load_graph(samples / "graphs" / (graph + ".json"));
+                                             R"(", "ground_origin_z": -3.6, )" + fields),
+                          "steps_" + fields);
     REQUIRE(file);
     auto g = compile(*file, CompileTarget{&s, w.clips}, ik_registry());
     INFO((g ? std::string() : g.error().message));
@@ -596,10 +610,13 @@ TEST_CASE(
     // about 1 cm over the next tread: moved back along the foot (max_tread_shift, 25 mm by
     // default) the whole sole rests on the lower tread at the source's height above it, so no
     // contact rises and the planted float is the source's; with the shift off that contact
-    // stands 30 mm higher.
-    CHECK(raised == (shift_off ? 2 : 0));
+    // stands 30 mm higher. With plant_at mean the left foot's mean puts its toe too far over the
+    // next tread for the shift, and that contact rises 30 mm.
+    CHECK(raised == expected_raised);
 
-    // No new pops: the peak joint angular acceleration within 10% of the source's.
+    // No new pops: the peak joint angular acceleration within 10% of the source's. (The steps with
+    // plant_at mean reached 1.23x while the pelvis rose with a contact's rise: the other leg
+    // landed over-stretched.)
     const MotionMetrics before = metrics(s, src.clip, nullptr, contacts, Vec3::Zero());
     const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero());
     INFO("peak angular acceleration: source "
@@ -1073,10 +1090,10 @@ namespace ikg {
 // plant_at mean holds a foot away from where the source foot lands and leaves. The swings carry
 // that offset (eased over the whole swing), so the ease windows bridge only the source's own
 // slide, as at start. Walker in root motion, held in place (both outputs), and random contact
-// layouts written in the graph (fixed seed): skate <= 1 mm per contact, no new penetration, pops
-// within 1.1x the source's, and the foot held at the contact's mean. (On the walker the peak is
-// the source's own swing knee, which masks the ease: 1.075x before the swings carried the offset,
-// 1.072x after; CesiumMan's 1.19x is in the test above.)
+// layouts written in the graph (fixed seed), in both plant_at modes: skate <= 1 mm per contact, no
+// new penetration, pops within 1.1x the source's, and the foot held at the contact's mean. (On the
+// walker the peak is the source's own swing knee, which masks the ease: 1.075x before the swings
+// carried the offset, 1.072x after; CesiumMan's 1.19x is in the test above.)
 TEST_CASE(
     "FootPlant: plant_at mean holds feet at the contact's mean with no new pops (walker, in "
     "place, random contact layouts, fixed seed)",
@@ -1086,31 +1103,36 @@ TEST_CASE(
     std::string fields;
     bool moving_ground;
   };
-  std::vector<Run> runs = {{&walker(), "", false},
-                           {&in_place_walker(), R"("output": "in_place")", true},
-                           {&in_place_walker(), R"("output": "root_motion")", true}};
+  std::vector<Run> runs = {
+      {&walker(), R"("plant_at": "mean")", false},
+      {&in_place_walker(), R"("plant_at": "mean", "output": "in_place")", true},
+      {&in_place_walker(), R"("plant_at": "mean", "output": "root_motion")", true}};
   std::mt19937 rng(61);
-  // The walker loops (root motion), so a written contact's ease windows wrap over the seam; the
-  // layouts keep them inside the clip (a contact eased over the seam against the source's own
-  // contact there pops up to 1.2x: not covered here).
-  std::uniform_real_distribution<float> first_start(0.2f, 0.3f), first_end(0.4f, 0.63f);
-  std::uniform_real_distribution<float> second_start(0.6f, 0.8f), second_end(0.95f, 1.0f);
+  // The walker loops (root motion, 1.2 s) and its feet land at 0 s (left) and 0.6 s (right): each
+  // written contact starts after its foot lands, the left's ease-in window reaching back over the
+  // seam and the right's ease-out over it, or the contact itself wrapping into the next loop (an
+  // end drawn past 1.2 s). Ending before the source's own contact (0.03 s), a mean plant carried
+  // behind the source through the swing stretched the knee as the source foot pushed off, up to
+  // 1.19x the source's pops, until only a departure's part toward the hip was carried.
+  std::uniform_real_distribution<float> first_start(0.0f, 0.12f), first_end(0.4f, 0.63f);
+  std::uniform_real_distribution<float> second_start(0.6f, 0.8f), second_end(1.05f, 1.25f);
   std::uniform_real_distribution<float> blend(0.1f, 0.2f);
-  for (int trial = 0; trial < 6; ++trial) {
+  for (int trial = 0; trial < 8; ++trial) {
     const float a0 = first_start(rng), b0 = first_end(rng), a1 = second_start(rng),
-                b1 = second_end(rng), blend_time = blend(rng);
-    runs.push_back({&walker(),
-                    "\"blend_time\": " + std::to_string(blend_time) +
-                        R"(, "contacts": [{"foot": 0, "start": )" + std::to_string(a0) +
-                        ", \"end\": " + std::to_string(b0) + R"(}, {"foot": 1, "start": )" +
-                        std::to_string(a1) + ", \"end\": " + std::to_string(b1) + "}]",
-                    false});
+                b1 = std::fmod(second_end(rng), 1.2f), blend_time = blend(rng);
+    for (const char* mode : {"mean", "start"})
+      runs.push_back({&walker(),
+                      std::string(R"("plant_at": ")") + mode + R"(", "blend_time": )" +
+                          std::to_string(blend_time) + R"(, "contacts": [{"foot": 0, "start": )" +
+                          std::to_string(a0) + ", \"end\": " + std::to_string(b0) +
+                          R"(}, {"foot": 1, "start": )" + std::to_string(a1) +
+                          ", \"end\": " + std::to_string(b1) + "}]",
+                      false});
   }
   for (std::size_t i = 0; i < runs.size(); ++i) {
     const Run& run = runs[i];
     const Skeleton& s = run.walker->skeleton;
-    const std::string fields =
-        R"("plant_at": "mean")" + (run.fields.empty() ? "" : ", " + run.fields);
+    const std::string& fields = run.fields;
     INFO("run " << i << ": " << fields);
     const BakeResult src = bake_graph(
         test::compile_ok(graph_text("", R"("alpha": 0)"), s, run.walker->clips, ik_registry()),
@@ -1130,8 +1152,9 @@ TEST_CASE(
       velocity = std::get<Vec3>(probe.output_value(plant, d.find_output("ground_velocity")));
       output_velocity = std::get<Vec3>(probe.output_value(plant, d.find_output("output_velocity")));
     }
-    const MotionMetrics before = metrics(s, src.clip, nullptr, contacts, velocity);
-    const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, output_velocity);
+    // The walker loops in both kinds: pops are measured over the seam as well.
+    const MotionMetrics before = metrics(s, src.clip, nullptr, contacts, velocity, true);
+    const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, output_velocity, true);
     INFO("skate per contact, worst: "
          << max_contact_skate(after) << " m; pops " << after.peak_angular_acceleration << " ("
          << s.names[after.peak_acceleration_joint] << ", frame " << after.peak_acceleration_frame
