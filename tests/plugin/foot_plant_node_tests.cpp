@@ -1162,6 +1162,24 @@ TEST_CASE(
     CHECK(max_contact_skate(after) <= 1e-3f);
     CHECK(after.max_penetration <= before.max_penetration + 1e-3f);
     CHECK(after.peak_angular_acceleration <= 1.1f * before.peak_angular_acceleration);
+    // The last frame and the first are one moment of the loop: the same plant weight, so an ease
+    // window over the seam wraps, and a contact over it is one, the foot held where it was (one
+    // loop's travel on in a root-motion walker's last frame).
+    const std::size_t last = out.clip.times.size() - 1;
+    std::vector<Mat4> first_pose(static_cast<std::size_t>(s.joint_count())), last_pose = first_pose;
+    model_at(s, out.clip, 0, first_pose);
+    model_at(s, out.clip, last, last_pose);
+    const Vec3 loop_travel = run.moving_ground ? Vec3(Vec3::Zero())
+                                               : Vec3(test::position(last_pose[s.find("root")]) -
+                                                      test::position(first_pose[s.find("root")]));
+    for (int k = 0; k < 2; ++k) {
+      const std::vector<float>& weight = trace(out, g, "weight_" + std::to_string(k + 1)).values;
+      CHECK(weight[last] == Approx(weight[0]).margin(1e-5));
+      if (weight[0] < 1.0f || run.moving_ground) continue;
+      const int ankle = s.find(k == 0 ? "foot_l" : "foot_r");
+      CHECK((test::position(last_pose[ankle]) - (test::position(first_pose[ankle]) + loop_travel))
+                .norm() <= 1e-3f);
+    }
     if (i != 0) continue;
     // Root motion, detected contacts on the clip's frames: each planted ankle stands at the
     // horizontal mean of the source's ankle over its contact.
