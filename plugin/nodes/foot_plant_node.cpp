@@ -289,7 +289,6 @@ class FootPlantNode final : public SkeletalControl {
     soften_ = ctx.param<PinType::float_>("soften");
     FootPlanSettings settings = compile_plan_settings(ctx);
     source_ground_ = settings.source_ground;
-    carry_offsets_ = settings.plant_at == PlantAt::mean;
 
     auto ground = compile_ground(ctx, "ground_");
     if (ground) ground_ = *ground;
@@ -330,6 +329,11 @@ class FootPlantNode final : public SkeletalControl {
       return;
     }
     plan_ = std::move(*plan);
+    {
+      std::vector<int> hips;
+      for (const Leg& leg : legs_) hips.push_back(leg.hip);
+      keep_departures_toward_hips(plan_, skeleton, *clip, points, hips);
+    }
     // On terrain, each contact's height is planned over the whole contact, so that a toe reaching
     // over a step's edge lifts the foot for all of it, eased in through the swing before it.
     if (ground_.kind() == Ground::Kind::heightfield) {
@@ -497,24 +501,29 @@ class FootPlantNode final : public SkeletalControl {
       const FootAtTime at = foot_at(plan_, static_cast<int>(k), t);
       const auto& contacts = plan_.contacts[k];
       float lift = lift_at(source - drift);
+      // The planned rise (plan_terrain_rise) in the foot's lift. The pelvis follows the ground
+      // only: a contact that rises to clear an edge bends its own knee, while the pelvis raised
+      // with it would stretch the other leg as it lands (terrain steps, plant_at mean: 1.23x).
+      float rise = 0.0f;
       if (!contacts.empty() && ground_.kind() == Ground::Kind::heightfield) {
         // In the swing, ease from the last plant's ground offset and rise to the next one's (or
         // to the ground where the foot is at the clip's ends), so that a step edge under the
         // swinging foot does not make it jump: the same quintic as the plant weight, so the
         // height's velocity and acceleration stay continuous where the swing meets the plants.
-        const float la = lift_at(swing_from(plan_, static_cast<int>(k), at)) +
-                         rise_from(plan_, static_cast<int>(k), at);
-        const float lb = lift_at(swing_to(plan_, static_cast<int>(k), at)) +
-                         rise_to(plan_, static_cast<int>(k), at);
+        const float la = lift_at(swing_from(plan_, static_cast<int>(k), at));
+        const float lb = lift_at(swing_to(plan_, static_cast<int>(k), at));
+        const float ra = rise_from(plan_, static_cast<int>(k), at);
+        const float rb = rise_to(plan_, static_cast<int>(k), at);
         lift = la + (lb - la) * at.swing;
+        rise = ra + (rb - ra) * at.swing;
       }
-      Vec3 target = source + up * lift;
-      if (carry_offsets_) {
-        // plant_at mean: the swing moves off the source by what the plants at its ends move it
-        // (swing_offset), so the ease toward the plant bridges only the source's own slide, as at
-        // start. Eased over the whole swing rather than over blend_time, where it popped the
-        // landing knee (CesiumMan: 1.19x the source's). Vertically only with hold_height:
-        // otherwise a plant keeps the source's height.
+      Vec3 target = source + up * (lift + rise);
+      {
+        // The swing moves off the source by what the plants at its ends move it (swing_offset),
+        // eased over the whole swing, so that the ease windows bridge only the source's own slide
+        // in them: bridged in blend_time, the distance from where the source foot lands to a
+        // plant_at mean popped the landing knee (CesiumMan: 1.19x the source's). Vertically only
+        // with hold_height: otherwise a plant keeps the source's height.
         Vec3 offset = swing_offset(plan_, static_cast<int>(k), at);
         if (!hold_height_) offset.y() = 0.0f;
         target += offset;
@@ -528,8 +537,7 @@ class FootPlantNode final : public SkeletalControl {
         const float ground_here = ground_.height_at(c.ground_position.x(), c.ground_position.z());
         const float above = (hold_height_ ? c.ground_position.y() : source.y()) - source_ground_;
         planted.y() = ground_here + above + c.rise;
-        const float plant_lift = ground_here - source_ground_ + c.rise;
-        lift += (plant_lift - lift) * at.weight;
+        lift += (ground_here - source_ground_ - lift) * at.weight;
         target += (planted - target) * at.weight;
         normal = ground_.normal_at(c.ground_position.x(), c.ground_position.z());
       }
@@ -798,7 +806,6 @@ class FootPlantNode final : public SkeletalControl {
   float max_pelvis_drop_ = 0.5f;
   bool shift_pelvis_ = false;
   bool hold_height_ = false;
-  bool carry_offsets_ = false;  // plant_at mean: swings carry the plants' offsets off the source
   float max_tread_shift_ = 0.025f;
   float soften_ = 1.0f;
   float source_ground_ = 0.0f;
