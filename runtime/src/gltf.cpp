@@ -1684,13 +1684,10 @@ EncodedClip encode(const Reporter& report, const std::string& element, const Glt
     floats += keys * (static_cast<TrackPath>(c % 3) == TrackPath::rotation ? 4 : 3);
   }
   // Room for every key at once (the reduced clips' extra key times may still grow it). A bake holds
-  // every clip's keys until its file is written, and a few hundred kilobytes faulted in 4 KiB at a
-  // time cost more than encoding them: from a quarter of the huge-page threshold they go on huge
-  // pages (at most 8x the bytes; smaller clips stay exact, or a file of a thousand short clips
-  // would hold 2 MiB each).
-  const std::size_t bytes = 4 * floats;
-  out.bytes.reserve(bytes >= large_buffer_threshold / 4 ? std::max(bytes, large_buffer_threshold)
-                                                        : bytes);
+  // every clip's keys until its file is written: from a few hundred kilobytes they are on huge
+  // pages, carved or mapped (large_buffer.h), since faulting them in 4 KiB at a time cost more than
+  // encoding them.
+  out.bytes.reserve(4 * floats);
 
   const float time_min = baked.times.front(), time_max = baked.times.back();
   const auto add_accessor = [&](const std::vector<float>& values, std::uint8_t width, bool times) {

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <atomic>
 #include <catch2/catch.hpp>
 #include <cstdint>
@@ -106,7 +107,7 @@ TEST_CASE("large buffers: a freed mapping serves the next buffer of at least hal
     LargeVector<char> b(3 * mib + mib / 2);  // needs 4 MiB: the kept 6 MiB serves it
     CHECK(b.data() == first);
     CHECK(cached_large_buffer_bytes() == 0);
-    b.assign(b.size(), 'x');  // all of it is usable
+    b.assign(b.size(), 'x');             // all of it is usable
     LargeVector<char> c(mib + mib / 2);  // needs 2 MiB: nothing kept, a mapping of its own
     CHECK(c.data() != first);
   }
@@ -145,5 +146,77 @@ TEST_CASE("large buffers: at most the cache limit is kept, also when threads fre
   CHECK(corrupt.load() == 0);
   CHECK(cached_large_buffer_bytes() <= large_buffer_cache_limit);
   release_large_buffer_cache();
+}
+#endif
+
+#if defined(__linux__)
+// Mid-size buffers (a bake's encoded clips) share huge pages: sixteen of 300 KB take three 2 MiB
+// mappings, not sixteen, and the mappings come back for reuse with the last buffer in each.
+TEST_CASE("large buffers: mid-size ones are carved from shared huge pages", "[runtime]") {
+  constexpr std::size_t kib = std::size_t{1} << 10;
+  CHECK_FALSE(large_buffer_carved(large_buffer_threshold / 4 - 1));
+  CHECK(large_buffer_carved(large_buffer_threshold / 4));
+  CHECK(large_buffer_carved(large_buffer_threshold - 1));
+  CHECK_FALSE(large_buffer_carved(large_buffer_threshold));
+  release_large_buffer_cache();
+  std::vector<LargeVector<unsigned char>> clips;
+  for (int i = 0; i < 16; ++i) {
+    clips.emplace_back();
+    clips.back().reserve(300 * kib);
+    clips.back().assign(300 * kib, static_cast<unsigned char>(i));
+  }
+  std::vector<std::uintptr_t> pages;
+  for (const auto& c : clips) {
+    CHECK(reinterpret_cast<std::uintptr_t>(c.data()) % 64 == 0);
+    const auto page = reinterpret_cast<std::uintptr_t>(c.data()) / huge_page;
+    if (std::find(pages.begin(), pages.end(), page) == pages.end()) pages.push_back(page);
+  }
+  CHECK(pages.size() <= 3);  // 16 x 300 KB = 4.7 MiB
+  if (thp_supported()) CHECK(vm_flags(clips.front().data()).find(" hg") != std::string::npos);
+  bool intact = true;
+  for (std::size_t i = 0; i < clips.size(); ++i)
+    for (const unsigned char b : clips[i]) intact = intact && b == static_cast<unsigned char>(i);
+  CHECK(intact);
+  CHECK(carved_large_buffer_mappings() == pages.size());
+  clips.erase(clips.begin(), clips.begin() + 8);
+  CHECK(cached_large_buffer_bytes() <= 2 * huge_page);  // only slabs with nothing live left
+  clips.clear();
+  CHECK(carved_large_buffer_mappings() <= 1);  // the open one, empty, kept for the next
+  release_large_buffer_cache();
+  CHECK(carved_large_buffer_mappings() == 0);
+  CHECK(cached_large_buffer_bytes() == 0);
+}
+
+// Threads carving and freeing at once: every buffer's bytes stay its own, and once all are freed
+// every slab is back (released with the cache).
+TEST_CASE("large buffers: carving from threads at once keeps every buffer its own", "[runtime]") {
+  std::atomic<int> corrupt{0};
+  const auto churn = [&](int seed) {
+    std::mt19937 rng(seed);
+    std::vector<LargeVector<std::uint32_t>> held;
+    std::vector<std::uint32_t> tags;
+    for (int round = 0; round < 200; ++round) {
+      const std::size_t n = large_buffer_threshold / 16 + rng() % (large_buffer_threshold / 5);
+      held.emplace_back(n);
+      tags.push_back(static_cast<std::uint32_t>(rng()));
+      for (auto& x : held.back()) x = tags.back();
+      if (held.size() > 6 || rng() % 3 == 0) {  // free one at random, checking it first
+        const std::size_t k = rng() % held.size();
+        for (const auto x : held[k]) corrupt += x != tags[k];
+        held.erase(held.begin() + static_cast<std::ptrdiff_t>(k));
+        tags.erase(tags.begin() + static_cast<std::ptrdiff_t>(k));
+      }
+    }
+    for (std::size_t k = 0; k < held.size(); ++k)
+      for (const auto x : held[k]) corrupt += x != tags[k];
+  };
+  std::thread a(churn, 1), b(churn, 2);
+  churn(3);
+  a.join();
+  b.join();
+  CHECK(corrupt == 0);
+  release_large_buffer_cache();
+  CHECK(carved_large_buffer_mappings() == 0);  // every slab came back
+  CHECK(cached_large_buffer_bytes() == 0);
 }
 #endif

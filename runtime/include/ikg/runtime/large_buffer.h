@@ -13,9 +13,15 @@ namespace ikg {
 // so that rounding up never wastes more than the buffer itself.
 inline constexpr std::size_t large_buffer_threshold = std::size_t{1} << 20;
 
-// Whether a buffer of `bytes` goes to its own huge-page mapping (Linux, >= the threshold); every
-// other buffer is plain operator new, as where huge pages are not supported.
+// Whether a buffer of `bytes` goes to its own huge-page mapping (Linux, >= the threshold).
 bool large_buffer_mapped(std::size_t bytes);
+
+// Whether a buffer of `bytes` is carved from a shared huge-page mapping (Linux, from a quarter of
+// the threshold up to it): mid-size buffers, such as a bake's encoded clips held until their file
+// is written, then take their own bytes of a huge page instead of a whole one each, and still fault
+// in 2 MiB at a time. A shared mapping goes back to the kept ones with the last buffer carved from
+// it. Every other buffer is plain operator new, as where huge pages are not supported.
+bool large_buffer_carved(std::size_t bytes);
 
 // Freed mappings are kept, up to this many bytes, for the next large buffers: a bake frees one
 // input's frames as it writes them and allocates the next input's, and a kept mapping is already
@@ -25,6 +31,8 @@ inline constexpr std::size_t large_buffer_cache_limit = std::size_t{64} << 20;
 
 // The bytes of freed mappings kept for reuse now (at most large_buffer_cache_limit).
 std::size_t cached_large_buffer_bytes();
+// The shared mappings that mid-size buffers are carved from now (the open one included).
+std::size_t carved_large_buffer_mappings();
 // Unmaps every kept mapping (a long-lived process done with its bakes).
 void release_large_buffer_cache();
 
