@@ -154,12 +154,34 @@ Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span
   plan.contacts.assign(feet.size(), {});
   for (const DetectedContact& c : detected)
     plan.contacts[idx(c.foot)].push_back(
-        PlannedContact{times[idx(c.first)], times[idx(c.last)], 0.0f, 0.0f, Vec3::Zero()});
-  for (const GivenContact& g : given)
-    plan.contacts[idx(g.foot)].push_back(PlannedContact{g.start, g.end, 0.0f, 0.0f, Vec3::Zero()});
-
+        PlannedContact{.start = times[idx(c.first)], .end = times[idx(c.last)]});
   const float period = plan.period;
   const bool looping = plan.looping;
+  for (const GivenContact& g : given) {
+    PlannedContact c{.start = g.start, .end = g.end};
+    // A contact written while the source foot still swings (no source contact holds its start)
+    // is held from where the source foot first lands inside it. Brought to a stop earlier, in
+    // the ease-in, a foot swinging at up to 2.5 m/s popped the knee (the walker's right foot
+    // written from 0.53 s against its landing at 0.6 s: 1.59x the source's); and a foot landed
+    // earlier along the source's path falls short of the ground ahead of the hip (1.37x).
+    const float length = forward(c.start, c.end, period, looping && c.end < c.start);
+    float delay = -1.0f;
+    for (const DetectedContact& d : *found) {
+      if (d.foot != g.foot) continue;
+      const PlannedContact source{.start = times[idx(d.first)], .end = times[idx(d.last)]};
+      if (inside(source, c.start)) {
+        delay = -1.0f;
+        break;
+      }
+      const float after = forward(c.start, source.start, period, looping);
+      if (after > 0.0f && after < length && (delay < 0.0f || after < delay)) delay = after;
+    }
+    if (delay > 0.0f) {
+      c.start += delay;
+      if (looping && period > 0.0f && c.start > times.back()) c.start -= period;
+    }
+    plan.contacts[idx(g.foot)].push_back(c);
+  }
   for (std::size_t k = 0; k < feet.size(); ++k) {
     auto& list = plan.contacts[k];
     std::sort(list.begin(), list.end(),

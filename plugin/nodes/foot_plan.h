@@ -43,6 +43,8 @@ struct FootPlanSettings {
 // One contact of a foot. Inside [start, end] the foot is planted (weight 1); the weight eases in
 // over ease_in seconds before it and out over ease_out after it.
 struct PlannedContact {
+  // Where the foot is held from: a contact written while the source foot still swings starts
+  // where the source foot lands in it (plan_feet).
   float start = 0.0f;
   float end = 0.0f;  // < start: wraps over the seam of a looping clip
   float ease_in = 0.0f;

@@ -149,6 +149,13 @@ BakeResult bake_graph(const CompiledGraphPtr& g, const Walker& w = walker()) {
   return bake(g, w.clips[0], o);
 }
 
+// The walker as the source: planted with alpha 0, so nothing moves.
+BakeResult source_bake() {
+  const Walker& w = walker();
+  return bake_graph(
+      test::compile_ok(graph_text("", R"("alpha": 0)"), w.skeleton, w.clips, ik_registry()));
+}
+
 // A heightfield for the walker's path: one texel across (constant along x), `rows` rows along z
 // from -0.5 to 1.5 m, flat at 0 until the caller raises them.
 Heightfield terrain_rows(int rows) {
@@ -372,6 +379,87 @@ TEST_CASE("FootPlant and FootContacts: contacts written in the graph are honoure
   instance.evaluate(FrameContext{.time = 0.9f}, pose);
   CHECK_FALSE(std::get<bool>(instance.output_value(node, 0)));
   CHECK(std::get<float>(instance.output_value(node, 1)) == 0.0f);
+}
+
+// A foot cannot be stopped in the air without a pop: a written contact that starts while the
+// source foot swings is held from where the source foot lands in it, at the point where it lands.
+// One the source foot never lands in keeps its written start.
+TEST_CASE(
+    "FootPlant and FootContacts: a contact written before the source foot lands holds from "
+    "the landing",
+    "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  const BakeResult src = source_bake();
+  // The source's own landing of the right foot: its detected contact's first frame.
+  const CompiledGraphPtr detected = test::compile_ok(graph_text("", ""), s, w.clips, ik_registry());
+  const auto& source_contact = trace(bake_graph(detected), detected, "contact_2").values;
+  int landing = 1;
+  while (landing < static_cast<int>(source_contact.size()) &&
+         !(source_contact[landing] != 0.0f && source_contact[landing - 1] == 0.0f))
+    ++landing;
+  REQUIRE(landing < static_cast<int>(source_contact.size()));
+  const float landed = src.clip.times[static_cast<std::size_t>(landing)];
+  INFO("the source's right foot lands at " << landed << " s");
+  const int ankle = s.find("foot_r");
+  std::vector<Mat4> model(static_cast<std::size_t>(s.joint_count()));
+  model_at(s, src.clip, static_cast<std::size_t>(landing), model);
+  const Vec3 landing_point = test::position(model[ankle]);
+  for (const float early : {0.02f, 0.07f, 0.15f}) {
+    const float start = landed - early;
+    INFO("written from " << start << " s");
+    // From start to 1.1 s, for a foot given by its index.
+    const auto written = [&](int foot) {
+      return std::string(R"("contacts": [{"foot": )") + std::to_string(foot) + R"(, "start": )" +
+             std::to_string(start) + R"(, "end": 1.1}])";
+    };
+    const CompiledGraphPtr g =
+        test::compile_ok(graph_text("", written(1)), s, w.clips, ik_registry());
+    const BakeResult out = bake_graph(g);
+    const auto& contact = trace(out, g, "contact_2").values;
+    for (std::size_t f = 0; f < out.clip.times.size(); ++f) {
+      const float t = out.clip.times[f];
+      if (std::abs(t - 1.1f) < 1e-4f) continue;
+      CHECK((contact[f] != 0.0f) == (t >= landed - 1e-5f && t < 1.1f));
+    }
+    model_at(s, out.clip, static_cast<std::size_t>(landing), model);
+    CHECK((test::position(model[ankle]) - landing_point).norm() <= 1e-3f);
+    const std::vector<FootContact> contacts = planted_runs(out, g);
+    const MotionMetrics before = metrics(s, src.clip, nullptr, contacts, Vec3::Zero(), true);
+    const MotionMetrics after = metrics(s, out.clip, &src.clip, contacts, Vec3::Zero(), true);
+    INFO("pops " << after.peak_angular_acceleration << ", source "
+                 << before.peak_angular_acceleration);
+    CHECK(after.peak_angular_acceleration <= 1.1f * before.peak_angular_acceleration);
+    CHECK(max_contact_skate(after) <= 1e-3f);
+
+    // FootContacts plans the same contact.
+    const CompiledGraphPtr c = test::compile_ok(
+        R"({"ikgraph": 1, "nodes": {"clip": {"type": "SampleClip"},
+            "contacts": {"type": "FootContacts", "foot": "foot_r", )" +
+            written(0) + R"(},
+            "leg": {"type": "TwoBoneIK", "pose": "@clip", "tip": "foot_r",
+                    "target": "@contacts.planted", "alpha": "@contacts.weight"},
+            "out": {"type": "OutputPose", "pose": "@leg"}}})",
+        s, w.clips, ik_registry());
+    GraphInstance instance(c);
+    Pose pose(s);
+    const int node = c->find_node("contacts");
+    instance.evaluate(FrameContext{.time = landed - 0.5f * early}, pose);
+    CHECK_FALSE(std::get<bool>(instance.output_value(node, 0)));
+    instance.evaluate(FrameContext{.time = landed + 0.01f}, pose);
+    CHECK(std::get<bool>(instance.output_value(node, 0)));
+  }
+  // The right foot swings through 0.3..0.45 s and lands after it: the written start is kept.
+  const CompiledGraphPtr g =
+      test::compile_ok(graph_text("", R"("contacts": [{"foot": 1, "start": 0.3, "end": 0.45}])"), s,
+                       w.clips, ik_registry());
+  const BakeResult out = bake_graph(g);
+  const auto& contact = trace(out, g, "contact_2").values;
+  for (std::size_t f = 0; f < out.clip.times.size(); ++f) {
+    const float t = out.clip.times[f];
+    if (std::abs(t - 0.3f) > 1e-4f && std::abs(t - 0.45f) > 1e-4f)
+      CHECK((contact[f] != 0.0f) == (t >= 0.3f && t <= 0.45f));
+  }
 }
 
 TEST_CASE("FootPlant: bad feet, contacts and bones are one line each", "[plugin][foot_plant]") {
@@ -640,8 +728,7 @@ TEST_CASE(
     "[plugin][foot_plant]") {
   const Walker& w = walker();
   const Skeleton& s = w.skeleton;
-  const BakeResult src =
-      bake_graph(test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry()));
+  const BakeResult src = source_bake();
   // Pops are bounded against the same planting on flat ground (the terrain must add none) and
   // against the source. With the pelvis drop worked out per frame, the worst draw reached 1.11x
   // the source's; planned over the clip, 1.04x. The flat ground is a heightfield too: on one the
@@ -720,8 +807,7 @@ TEST_CASE("FootPlant: with align_weight linked, planted feet stand clear at any 
   placed.origin.y() = -1.0f;
   auto ground = Ground::heightfield(placed);
   REQUIRE(ground);
-  const BakeResult src =
-      bake_graph(test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry()));
+  const BakeResult src = source_bake();
   const std::string on_slope =
       R"("ground": "heightfield", "ground_heightfield": ")" + terrain.string() + "\"";
   const auto heights = [&](const std::string& before, const std::string& align) {
@@ -965,8 +1051,7 @@ TEST_CASE(
     "[plugin][foot_plant]") {
   const Walker& w = walker();
   const Skeleton& s = w.skeleton;
-  const BakeResult src =
-      bake_graph(test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry()));
+  const BakeResult src = source_bake();
   const float source_bend = largest_second_difference(pelvis_heights(src, s));
   const float source_peak =
       metrics(s, src.clip, nullptr, {}, Vec3::Zero()).peak_angular_acceleration;
@@ -1021,8 +1106,7 @@ TEST_CASE(
   const Walker& w = walker();
   const Skeleton& s = w.skeleton;
   const std::size_t joints = static_cast<std::size_t>(s.joint_count());
-  const BakeResult src =
-      bake_graph(test::compile_ok(graph_text("", R"("alpha": 0)"), s, w.clips, ik_registry()));
+  const BakeResult src = source_bake();
   const float source_peak =
       metrics(s, src.clip, nullptr, {}, Vec3::Zero()).peak_angular_acceleration;
   // Where the planted toes lie on flat ground: the furthest forward over each contact. The flat
@@ -1109,17 +1193,23 @@ TEST_CASE(
       {&in_place_walker(), R"("plant_at": "mean", "output": "root_motion")", true}};
   std::mt19937 rng(61);
   // The walker loops (root motion, 1.2 s) and its feet land at 0 s (left) and 0.6 s (right): each
-  // written contact starts after its foot lands, the left's ease-in window reaching back over the
-  // seam and the right's ease-out over it, or the contact itself wrapping into the next loop (an
-  // end drawn past 1.2 s). Ending before the source's own contact (0.03 s), a mean plant carried
+  // written contact starts up to 0.15 s before its foot lands (the left's drawn before 0 s starts
+  // past the seam and wraps) or after it, the left's ease-in window reaching back over the seam
+  // and the right's ease-out over it, or the contact itself wrapping into the next loop (an end
+  // drawn past 1.2 s). Ending before the source's own contact (0.03 s), a mean plant carried
   // behind the source through the swing stretched the knee as the source foot pushed off, up to
-  // 1.19x the source's pops, until only a departure's part toward the hip was carried.
-  std::uniform_real_distribution<float> first_start(0.0f, 0.12f), first_end(0.4f, 0.63f);
-  std::uniform_real_distribution<float> second_start(0.6f, 0.8f), second_end(1.05f, 1.25f);
+  // 1.19x the source's pops, until only a departure's part toward the hip was carried. Starting
+  // while the source foot still swung, a plant held from the written start popped the knee as the
+  // ease stopped the foot (10 of these 27 runs, up to 296 rad/s2 against 162.2, 1.82x), until it
+  // was held from the source's landing.
+  std::uniform_real_distribution<float> first_start(-0.15f, 0.12f), first_end(0.4f, 0.63f);
+  std::uniform_real_distribution<float> second_start(0.45f, 0.8f), second_end(1.05f, 1.25f);
   std::uniform_real_distribution<float> blend(0.1f, 0.2f);
-  for (int trial = 0; trial < 8; ++trial) {
-    const float a0 = first_start(rng), b0 = first_end(rng), a1 = second_start(rng),
-                b1 = std::fmod(second_end(rng), 1.2f), blend_time = blend(rng);
+  for (int trial = 0; trial < 12; ++trial) {
+    const float drawn = first_start(rng);
+    const float a0 = drawn < 0.0f ? drawn + 1.2f : drawn, b0 = first_end(rng),
+                a1 = second_start(rng), b1 = std::fmod(second_end(rng), 1.2f),
+                blend_time = blend(rng);
     for (const char* mode : {"mean", "start"})
       runs.push_back({&walker(),
                       std::string(R"("plant_at": ")") + mode + R"(", "blend_time": )" +
