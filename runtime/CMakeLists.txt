@@ -7,6 +7,7 @@ add_library(ikg_runtime STATIC
   src/forward_kinematics.cpp
   src/ground.cpp
   src/gltf.cpp
+  src/json_limits.cpp
   src/key_reduction.cpp
   src/large_buffer.cpp
   src/motion_metrics.cpp

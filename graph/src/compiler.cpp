@@ -10,6 +10,7 @@
 #include <sstream>
 #include <utility>
 
+#include "ikg/runtime/json_limits.h"
 #include "suggest.h"
 
 namespace ikg {
@@ -19,11 +20,6 @@ namespace {
 using Json = nlohmann::json;
 
 constexpr const char* output_pose_type = "OutputPose";
-
-// A constant as the user wrote it, cut short for messages.
-std::string shown(const std::string& literal) {
-  return literal.size() <= 40 ? literal : literal.substr(0, 37) + "...";
-}
 
 // The first number in `j` that a float cannot hold (1e39 is a finite double but an infinite
 // float), as its path below `j` ("", "[1]", ".scale[0]") and its JSON text; nullopt when all fit.
@@ -83,7 +79,7 @@ class GraphCompiler {
   // One input or parameter of a node, resolved.
   struct Field {
     Source source = Source::default_value;
-    PinValue value;  // the constant, typed; Bone and Enum bound to indices
+    PinValue value;               // the constant, typed; Bone and Enum bound to indices
     std::vector<Record> records;  // a List parameter's records, bound
     int link_node = -1;
     int link_output = -1;
@@ -265,7 +261,8 @@ bool GraphCompiler::bind_constant(int node, const PinDesc& pin, std::string_view
     const auto& name = std::get<std::string>(value);
     const auto it = std::find(pin.enum_values.begin(), pin.enum_values.end(), name);
     if (it == pin.enum_values.end()) {
-      error(node, field, "\"" + name + "\" is not one of: " + detail::join(pin.enum_values));
+      error(node, field,
+            shortened(Json(name).dump()) + " is not one of: " + detail::join(pin.enum_values));
       value = std::int32_t{0};
       return false;
     }
@@ -275,11 +272,16 @@ bool GraphCompiler::bind_constant(int node, const PinDesc& pin, std::string_view
 }
 
 bool GraphCompiler::parse_json(int node, const NodeField& field, Json& out) {
+  // A GraphFile built in code has not been through the graph file's depth check.
+  if (auto why = json_depth_problem(field.literal)) {
+    error(node, field.key, *why);
+    return false;
+  }
   try {
     out = Json::parse(field.literal);
     return true;
-  } catch (const Json::parse_error&) {
-    error(node, field.key, "unreadable constant " + shown(field.literal));
+  } catch (const Json::exception&) {  // a syntax error, or a number beyond double
+    error(node, field.key, "unreadable constant " + shortened(field.literal));
     return false;
   }
 }
@@ -289,7 +291,7 @@ bool GraphCompiler::parse_constant(int node, const PinDesc& pin, const NodeField
   Json j;
   if (!parse_json(node, field, j)) return false;
   auto wrong = [&](const std::string& expected) {
-    error(node, field.key, "expected " + expected + ", got " + shown(field.literal));
+    error(node, field.key, "expected " + expected + ", got " + shortened(field.literal));
     return false;
   };
   if (pin.type == PinType::float_ || pin.type == PinType::vec3 || pin.type == PinType::quat ||
@@ -323,10 +325,10 @@ bool GraphCompiler::parse_constant(int node, const PinDesc& pin, const NodeField
                               ? std::numeric_limits<long long>::max()
                               : j.get<long long>();
       // The pin's range within an Int's: an unbounded pin still holds only 32 bits.
-      const double lo = std::max(static_cast<double>(pin.min),
-                                 double(std::numeric_limits<std::int32_t>::min()));
-      const double hi = std::min(static_cast<double>(pin.max),
-                                 double(std::numeric_limits<std::int32_t>::max()));
+      const double lo =
+          std::max(static_cast<double>(pin.min), double(std::numeric_limits<std::int32_t>::min()));
+      const double hi =
+          std::min(static_cast<double>(pin.max), double(std::numeric_limits<std::int32_t>::max()));
       if (!(static_cast<double>(v) >= lo && static_cast<double>(v) <= hi)) {
         error(node, field.key,
               field.literal + " is out of range [" + std::to_string(std::llround(std::ceil(lo))) +
@@ -405,10 +407,11 @@ bool GraphCompiler::parse_records(int node, const PinDesc& pin, const NodeField&
   if (!parse_json(node, field, j)) return false;
   std::vector<std::string> names;
   for (const PinDesc& f : pin.fields) names.push_back(f.name);
-  if (!j.is_array() || !std::all_of(j.begin(), j.end(), [](const Json& e) { return e.is_object(); })) {
+  if (!j.is_array() ||
+      !std::all_of(j.begin(), j.end(), [](const Json& e) { return e.is_object(); })) {
     error(node, field.key,
           "expected a List: an array of objects with fields " + detail::join(names) + ", got " +
-              shown(field.literal));
+              shortened(field.literal));
     return false;
   }
   bool ok = true;

@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "ikg/runtime/json_limits.h"
+
 namespace ikg {
 
 namespace {
@@ -19,14 +21,6 @@ bool is_identifier(std::string_view s) {
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
   }
   return true;
-}
-
-// nlohmann prefixes its messages with "[json.exception.parse_error.101] ": users need the rest.
-std::string strip_exception_id(const std::string& what) {
-  const auto close = what.find("] ");
-  return what.rfind("[json.exception.", 0) == 0 && close != std::string::npos
-             ? what.substr(close + 2)
-             : what;
 }
 
 class Parser {
@@ -61,10 +55,11 @@ class Parser {
       }
       return true;
     };
+    if (auto why = json_depth_problem(text)) return Error{name_ + ": " + *why};
     try {
       root = Json::parse(text.begin(), text.end(), find_duplicates);
     } catch (const Json::exception& e) {  // a syntax error, or a number beyond double (1e400)
-      return Error{name_ + ": invalid JSON: " + strip_exception_id(e.what())};
+      return Error{name_ + ": invalid JSON: " + json_error_text(e.what())};
     }
     if (!duplicate.empty())
       return Error{name_ + ": " + duplicate + ": given twice (keys of an object must differ)"};
@@ -143,7 +138,8 @@ class Parser {
           link.node = s.substr(1, dot == std::string::npos ? std::string::npos : dot - 1);
           if (dot != std::string::npos) link.pin = s.substr(dot + 1);
           if (!is_identifier(link.node) || (dot != std::string::npos && !is_identifier(link.pin))) {
-            error(field_path, "bad link \"" + s + "\" (expected \"@id\" or \"@id.pin\")");
+            error(field_path,
+                  "bad link " + shortened(value.dump()) + " (expected \"@id\" or \"@id.pin\")");
             continue;
           }
           field.link = std::move(link);

@@ -14,6 +14,8 @@
 #include <system_error>
 #include <utility>
 
+#include "ikg/runtime/json_limits.h"
+
 namespace ikg {
 namespace {
 
@@ -37,14 +39,6 @@ class Errors {
  private:
   std::string text_;
 };
-
-// nlohmann prefixes its messages with "[json.exception.parse_error.101] ": users need the rest.
-std::string strip_exception_id(const std::string& what) {
-  const auto close = what.find("] ");
-  return what.rfind("[json.exception.", 0) == 0 && close != std::string::npos
-             ? what.substr(close + 2)
-             : what;
-}
 
 bool is_identifier(std::string_view s) {
   if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
@@ -71,11 +65,12 @@ class DescriptorReader {
   explicit DescriptorReader(const fs::path& file) : name_(file.string()) { desc_.file = file; }
 
   Result<PluginDescriptor> read(const std::string& text) {
+    if (auto why = json_depth_problem(text)) return Error{name_ + ": " + *why};
     Json root;
     try {
       root = Json::parse(text);
     } catch (const Json::exception& e) {  // a syntax error, or a number beyond double (1e400)
-      return Error{name_ + ": invalid JSON: " + strip_exception_id(e.what())};
+      return Error{name_ + ": invalid JSON: " + json_error_text(e.what())};
     }
     if (!root.is_object()) return Error{name_ + ": a plugin descriptor must be a JSON object"};
 
@@ -94,7 +89,8 @@ class DescriptorReader {
                                std::to_string(descriptor_file_version));
     }
     if (string(root, "Name", desc_.name, true) && !is_identifier(desc_.name))
-      error("Name", "\"" + desc_.name + "\" is not an identifier ([A-Za-z_][A-Za-z0-9_]*)");
+      error("Name",
+            shortened(Json(desc_.name).dump()) + " is not an identifier ([A-Za-z_][A-Za-z0-9_]*)");
     string(root, "FriendlyName", desc_.friendly_name, false);
     if (integer(root, "Version", desc_.version) && desc_.version < 0)
       error("Version", "must be >= 0");
@@ -124,13 +120,13 @@ class DescriptorReader {
     }
     const Json& v = object[key];
     if (!v.is_number_integer()) {
-      error(key, "must be an integer, not " + v.dump());
+      error(key, "must be an integer, not " + shortened(v.dump()));
       return false;
     }
     // Read as an int, 4294967297 wrapped to 1: a FileVersion of 1.
     const double d = v.get<double>();
     if (!(d >= std::numeric_limits<int>::min() && d <= std::numeric_limits<int>::max())) {
-      error(key, v.dump() + " is out of range (a 32-bit integer)");
+      error(key, shortened(v.dump()) + " is out of range (a 32-bit integer)");
       return false;
     }
     out = v.get<int>();
@@ -146,7 +142,7 @@ class DescriptorReader {
     }
     const Json& v = object[key];
     if (!v.is_string()) {
-      error(field, "must be a string, not " + v.dump());
+      error(field, "must be a string, not " + shortened(v.dump()));
       return false;
     }
     out = v.get<std::string>();
@@ -176,7 +172,8 @@ class DescriptorReader {
       PluginModuleDesc module;
       string(m, "Name", module.name, true, where);
       if (string(m, "Type", module.type, true, where) && module.type != "Runtime")
-        error(where + ".Type", "\"" + module.type + "\": this ikgraph loads \"Runtime\" modules");
+        error(where + ".Type",
+              shortened(Json(module.type).dump()) + ": this ikgraph loads \"Runtime\" modules");
       std::string library;
       if (string(m, "Library", library, true, where)) module.library = library;
       desc_.modules.push_back(std::move(module));
@@ -191,13 +188,13 @@ class DescriptorReader {
     for (std::size_t i = 0; i < list.size(); ++i) {
       const std::string where = "NodeTypes[" + std::to_string(i) + "]";
       if (!list[i].is_string()) {
-        error(where, "must be a string, not " + list[i].dump());
+        error(where, "must be a string, not " + shortened(list[i].dump()));
         continue;
       }
       std::string type = list[i].get<std::string>();
       if (std::find(desc_.node_types.begin(), desc_.node_types.end(), type) !=
           desc_.node_types.end()) {
-        error(where, "\"" + type + "\" is listed twice");
+        error(where, shortened(Json(type).dump()) + " is listed twice");
         continue;
       }
       desc_.node_types.push_back(std::move(type));

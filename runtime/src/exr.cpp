@@ -15,8 +15,11 @@
 #include <ImfStringVectorAttribute.h>
 #include <ImfVecAttribute.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <exception>
+#include <fstream>
 #include <string>
 #include <system_error>
 
@@ -54,11 +57,166 @@ std::string one_line(std::string text) {
   return text;
 }
 
-Error fail(const fs::path& path, const std::string& why) { return Error{path.string() + ": " + why}; }
+Error fail(const fs::path& path, const std::string& why) {
+  return Error{path.string() + ": " + why};
+}
 
 template <class A>
 const A* find_attribute(const Imf::Header& header, const char* name) {
   return header.findTypedAttribute<A>(name);
+}
+
+// 2^28 texels (1 GiB of floats) is far beyond any terrain a walk needs or any texture a bake
+// writes (check_frame_budget: 3 * 2^26); a larger data window is a damaged header rather than a
+// request to allocate it.
+constexpr long long kMaxTexels = 1LL << 28;
+
+// The bytes of a file read front to back, never past its end.
+class ByteReader {
+ public:
+  ByteReader(const fs::path& path, std::uint64_t size) : in_(path, std::ios::binary), size_(size) {}
+  bool good() const { return static_cast<bool>(in_); }
+  std::uint64_t left() const { return size_ - at_; }
+
+  bool read(void* out, std::uint64_t n) {
+    if (n > left() || !in_.read(static_cast<char*>(out), static_cast<std::streamsize>(n)))
+      return false;
+    at_ += n;
+    return true;
+  }
+  bool skip(std::uint64_t n) {
+    if (n > left() || !in_.seekg(static_cast<std::streamoff>(n), std::ios::cur)) return false;
+    at_ += n;
+    return true;
+  }
+  // Little-endian, as every EXR number is.
+  bool read_u32(std::uint32_t& out) {
+    unsigned char b[4];
+    if (!read(b, 4)) return false;
+    out = b[0] | (b[1] << 8) | (b[2] << 16) | (std::uint32_t{b[3]} << 24);
+    return true;
+  }
+  // A name ended by a NUL, at most `longest` bytes before it.
+  bool read_name(std::string& out, std::size_t longest) {
+    out.clear();
+    for (char c; read(&c, 1);) {
+      if (c == '\0') return true;
+      if (out.size() == longest) return false;
+      out += c;
+    }
+    return false;
+  }
+
+ private:
+  std::ifstream in_;
+  std::uint64_t size_ = 0, at_ = 0;
+};
+
+// What a part's header claims about its chunks.
+struct PartClaims {
+  bool has_window = false;
+  std::int32_t window[4] = {};  // min.x, min.y, max.x, max.y
+  int compression = -1;
+  std::uint32_t tile_x = 0, tile_y = 0;
+  bool has_chunk_count = false;
+  std::int32_t chunk_count = 0;
+  bool tiled = false;
+};
+
+// Scan lines per chunk of each compression (OpenEXR's enum order), for the offset table's length.
+int lines_per_chunk(int compression) {
+  static constexpr int lines[] = {1, 1, 1, 16, 32, 16, 32, 32, 32, 256};
+  return compression >= 0 && compression < 10 ? lines[compression] : 256;
+}
+
+// The fewest chunks a part can have: level 0 of a tiled part, or every chunk of scan lines.
+long long fewest_chunks(const PartClaims& part, long long width, long long height) {
+  if (part.has_chunk_count) return part.chunk_count;
+  if (part.tiled)
+    return part.tile_x && part.tile_y ? ((width + part.tile_x - 1) / part.tile_x) *
+                                            ((height + part.tile_y - 1) / part.tile_y)
+                                      : 0;
+  return (height + lines_per_chunk(part.compression) - 1) / lines_per_chunk(part.compression);
+}
+
+// OpenEXR allocates what a header claims before checking the claim against the file: a string
+// attribute of a few bytes claiming 2 GB cost 2 GB and 8 s before it failed. The claims are checked
+// here first, from the file layout: a magic number and a version word, then per part a list of
+// attributes (name NUL, type NUL, int32 size, value) ended by an empty name (multi-part files end
+// the list of parts with one more), then the chunk offset tables, 8 bytes per chunk. What is not
+// checked here OpenEXR checks itself.
+Status check_header_claims(const fs::path& path) {
+  std::error_code ec;
+  const std::uint64_t size = fs::file_size(path, ec);
+  if (ec) return fail(path, "cannot read: " + ec.message());
+  ByteReader in(path, size);
+  std::uint32_t magic = 0, version = 0;
+  if (!in.good()) return fail(path, "cannot read: cannot open the file");
+  if (!in.read_u32(magic) || magic != 20000630u || !in.read_u32(version))
+    return fail(path, "cannot read: not an OpenEXR file (no magic number)");
+  const bool multipart = version & 0x1000;
+  const std::size_t longest_name = version & 0x400 ? 255 : 31;
+  const auto past_end = [&](const std::string& what) {
+    return fail(path, what + ", past the end of the file (" + std::to_string(size) + " bytes)");
+  };
+  const Error bad_name = fail(path, "header: a name longer than " + std::to_string(longest_name) +
+                                        " bytes, or cut off by the end of the file");
+
+  std::vector<PartClaims> parts;
+  for (std::string name, type;;) {  // one part's header per pass
+    if (!in.read_name(name, longest_name)) return bad_name;
+    if (name.empty()) break;  // the end of a multi-part file's headers (or an empty header)
+    PartClaims& part = parts.emplace_back();
+    part.tiled = !multipart && (version & 0x200);
+    while (!name.empty()) {
+      std::uint32_t claimed = 0;
+      if (!in.read_name(type, longest_name)) return bad_name;
+      if (!in.read_u32(claimed)) return past_end(name + ": the attribute's size");
+      if (claimed > 0x7fffffffu) return fail(path, name + ": a negative attribute size");
+      if (claimed > in.left())
+        return past_end(name + ": a " + type + " attribute of " + std::to_string(claimed) +
+                        " bytes");
+      unsigned char value[16];
+      const bool small = claimed <= sizeof value;
+      if (small ? !in.read(value, claimed) : !in.skip(claimed)) return past_end(name);
+      const auto i32 = [&](int at) {
+        return static_cast<std::int32_t>(value[at] | (value[at + 1] << 8) | (value[at + 2] << 16) |
+                                         (std::uint32_t{value[at + 3]} << 24));
+      };
+      if (name == "dataWindow" && type == "box2i" && claimed == 16) {
+        part.has_window = true;
+        for (int k = 0; k < 4; ++k) part.window[k] = i32(4 * k);
+      } else if (name == "compression" && type == "compression" && claimed == 1) {
+        part.compression = value[0];
+      } else if (name == "tiles" && type == "tiledesc" && claimed == 9) {
+        part.tile_x = static_cast<std::uint32_t>(i32(0));
+        part.tile_y = static_cast<std::uint32_t>(i32(4));
+      } else if (name == "chunkCount" && type == "int" && claimed == 4) {
+        part.has_chunk_count = true;
+        part.chunk_count = i32(0);
+      } else if (name == "type" && type == "string" && small) {
+        const std::string kind(reinterpret_cast<const char*>(value), claimed);
+        part.tiled = kind == "tiledimage" || kind == "deeptile";
+      }
+      if (!in.read_name(name, longest_name)) return bad_name;
+    }
+    if (!multipart) break;
+  }
+
+  long long chunks = 0;
+  for (const PartClaims& part : parts) {
+    if (!part.has_window) continue;
+    const long long width = static_cast<long long>(part.window[2]) - part.window[0] + 1;
+    const long long height = static_cast<long long>(part.window[3]) - part.window[1] + 1;
+    if (width < 1 || height < 1) continue;  // OpenEXR names it
+    const std::string texels = std::to_string(width) + "x" + std::to_string(height) + " texels";
+    if (width * height > kMaxTexels) return fail(path, "dataWindow: " + texels + " is too large");
+    chunks += std::max(0LL, fewest_chunks(part, width, height));
+    if (static_cast<std::uint64_t>(chunks) * 8 > in.left())
+      return past_end("dataWindow: " + texels + " need an offset table of " +
+                      std::to_string(chunks) + " chunks");
+  }
+  return Ok{};
 }
 
 }  // namespace
@@ -104,7 +262,8 @@ Status write_animation_texture(const fs::path& path, const Skeleton& skeleton,
 
   std::error_code ec;
   const fs::path folder = path.parent_path().empty() ? fs::path(".") : path.parent_path();
-  if (!fs::is_directory(folder, ec)) return fail(path, "cannot write: no folder " + folder.string());
+  if (!fs::is_directory(folder, ec))
+    return fail(path, "cannot write: no folder " + folder.string());
   PendingFile pending(path);
   try {
     Imf::Header header(width, frame_count);
@@ -116,14 +275,15 @@ Status write_animation_texture(const fs::path& path, const Skeleton& skeleton,
     header.insert(kFrameCount, Imf::IntAttribute(frame_count));
     header.insert(kJointCount, Imf::IntAttribute(joints));
     header.insert(kJointNames, Imf::StringVectorAttribute(skeleton.names));
-    header.insert(kFrameTimes, Imf::FloatVectorAttribute(std::vector<float>(times.begin(), times.end())));
+    header.insert(kFrameTimes,
+                  Imf::FloatVectorAttribute(std::vector<float>(times.begin(), times.end())));
     header.insert(kClip, Imf::StringAttribute(std::string(clip_name)));
 
     Imf::FrameBuffer buffer;
     const std::size_t x_stride = 4 * sizeof(float), y_stride = x_stride * width;
     for (int c = 0; c < 4; ++c)
-      buffer.insert(kChannels[c],
-                    Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(texels.data() + c), x_stride, y_stride));
+      buffer.insert(kChannels[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(texels.data() + c),
+                                             x_stride, y_stride));
     Imf::OutputFile file(pending.temp().string().c_str(), header);
     file.setFrameBuffer(buffer);
     file.writePixels(frame_count);
@@ -136,15 +296,19 @@ Status write_animation_texture(const fs::path& path, const Skeleton& skeleton,
 Result<AnimationTexture> read_animation_texture(const fs::path& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) return fail(path, "no such file");
+  if (Status claims = check_header_claims(path); !claims) return claims.error();
   try {
     Imf::InputFile file(path.string().c_str());
     const Imf::Header& header = file.header();
     AnimationTexture texture;
     const auto* version = find_attribute<Imf::IntAttribute>(header, kLayoutVersion);
-    if (!version) return fail(path, std::string("not an ikgraph animation texture (no ") + kLayoutVersion + ")");
+    if (!version)
+      return fail(path,
+                  std::string("not an ikgraph animation texture (no ") + kLayoutVersion + ")");
     texture.layout_version = version->value();
     if (texture.layout_version != animation_texture_layout_version)
-      return fail(path, std::string(kLayoutVersion) + ": " + std::to_string(texture.layout_version) +
+      return fail(path, std::string(kLayoutVersion) + ": " +
+                            std::to_string(texture.layout_version) +
                             " is not supported (this reader knows " +
                             std::to_string(animation_texture_layout_version) + ")");
     const auto* fps = find_attribute<Imf::FloatAttribute>(header, kFps);
@@ -153,8 +317,10 @@ Result<AnimationTexture> read_animation_texture(const fs::path& path) {
     const auto* names = find_attribute<Imf::StringVectorAttribute>(header, kJointNames);
     const auto* times = find_attribute<Imf::FloatVectorAttribute>(header, kFrameTimes);
     const auto* clip = find_attribute<Imf::StringAttribute>(header, kClip);
-    for (auto [present, name] : {std::pair{fps != nullptr, kFps}, {frames != nullptr, kFrameCount},
-                                 {joints != nullptr, kJointCount}, {names != nullptr, kJointNames},
+    for (auto [present, name] : {std::pair{fps != nullptr, kFps},
+                                 {frames != nullptr, kFrameCount},
+                                 {joints != nullptr, kJointCount},
+                                 {names != nullptr, kJointNames},
                                  {times != nullptr, kFrameTimes}})
       if (!present) return fail(path, std::string(name) + ": missing");
     texture.fps = fps->value();
@@ -186,7 +352,8 @@ Result<AnimationTexture> read_animation_texture(const fs::path& path) {
                  static_cast<std::ptrdiff_t>(window.min.x) * x_stride -
                  static_cast<std::ptrdiff_t>(window.min.y) * y_stride;
     for (int c = 0; c < 4; ++c)
-      buffer.insert(kChannels[c], Imf::Slice(Imf::FLOAT, base + c * sizeof(float), x_stride, y_stride));
+      buffer.insert(kChannels[c],
+                    Imf::Slice(Imf::FLOAT, base + c * sizeof(float), x_stride, y_stride));
     file.setFrameBuffer(buffer);
     file.readPixels(window.min.y, window.max.y);
     return texture;
@@ -216,6 +383,7 @@ Status typed_attribute(const fs::path& path, const Imf::Header& header, const ch
 Result<Heightfield> read_heightfield(const fs::path& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) return fail(path, "no such file");
+  if (Status claims = check_header_claims(path); !claims) return claims.error();
   try {
     Imf::InputFile file(path.string().c_str());
     const Imf::Header& header = file.header();
@@ -236,8 +404,8 @@ Result<Heightfield> read_heightfield(const fs::path& path) {
     if (chosen.empty()) {
       std::string listed;
       for (const std::string& n : names) listed += (listed.empty() ? "" : ", ") + n;
-      return fail(path, "channels: " + std::to_string(names.size()) +
-                            " channels (" + (listed.empty() ? std::string("none") : listed) +
+      return fail(path, "channels: " + std::to_string(names.size()) + " channels (" +
+                            (listed.empty() ? std::string("none") : listed) +
                             ") and none named height, Y or R: a heightfield has one float channel");
     }
     const Imf::Channel& channel = *channels.findChannel(chosen);
@@ -252,11 +420,6 @@ Result<Heightfield> read_heightfield(const fs::path& path) {
     if (width < 1 || height < 1)
       return fail(path, "dataWindow: " + std::to_string(width) + "x" + std::to_string(height) +
                             " texels (a heightfield needs at least one)");
-    // 2^28 texels (1 GiB of floats) is far beyond any terrain a walk needs; a larger window is a
-    // damaged header rather than a request to allocate it.
-    if (width * height > (1LL << 28))
-      return fail(path, "dataWindow: " + std::to_string(width) + "x" + std::to_string(height) +
-                            " texels is too large for a heightfield");
 
     Heightfield field;
     field.width = static_cast<int>(width);
@@ -278,7 +441,8 @@ Result<Heightfield> read_heightfield(const fs::path& path) {
 
     field.heights.assign(static_cast<std::size_t>(width * height), 0.0f);
     Imf::FrameBuffer buffer;
-    const std::size_t x_stride = sizeof(float), y_stride = x_stride * static_cast<std::size_t>(width);
+    const std::size_t x_stride = sizeof(float),
+                      y_stride = x_stride * static_cast<std::size_t>(width);
     // Slices are addressed from the data window's origin.
     char* base = reinterpret_cast<char*>(field.heights.data()) -
                  static_cast<std::ptrdiff_t>(window.min.x) * static_cast<std::ptrdiff_t>(x_stride) -
@@ -297,7 +461,8 @@ Status write_heightfield(const fs::path& path, const Heightfield& field) {
   if (Status s = field.validate(); !s) return fail(path, s.error().message);
   std::error_code ec;
   const fs::path folder = path.parent_path().empty() ? fs::path(".") : path.parent_path();
-  if (!fs::is_directory(folder, ec)) return fail(path, "cannot write: no folder " + folder.string());
+  if (!fs::is_directory(folder, ec))
+    return fail(path, "cannot write: no folder " + folder.string());
   PendingFile pending(path);
   try {
     Imf::Header header(field.width, field.height);
@@ -311,9 +476,10 @@ Status write_heightfield(const fs::path& path, const Heightfield& field) {
     Imf::FrameBuffer buffer;
     const std::size_t x_stride = sizeof(float), y_stride = x_stride * field.width;
     // OpenEXR reads through a non-const pointer but does not write to the slice when writing.
-    buffer.insert(kHeightWriteChannel,
-                  Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(field.heights.data())),
-                             x_stride, y_stride));
+    buffer.insert(
+        kHeightWriteChannel,
+        Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(field.heights.data())),
+                   x_stride, y_stride));
     Imf::OutputFile file(pending.temp().string().c_str(), header);
     file.setFrameBuffer(buffer);
     file.writePixels(field.height);

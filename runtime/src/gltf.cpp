@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "ikg/runtime/atomic_file.h"
+#include "ikg/runtime/json_limits.h"
 
 namespace fs = std::filesystem;
 using Json = nlohmann::ordered_json;
@@ -1262,32 +1263,6 @@ std::string condense(const std::string& message) {
   return out;
 }
 
-constexpr int kMaxJsonDepth = 256;
-
-int nesting_depth(const char* text, std::size_t length) {
-  int depth = 0, deepest = 0;
-  bool in_string = false, escaped = false;
-  for (std::size_t i = 0; i < length; ++i) {
-    const char c = text[i];
-    if (in_string) {
-      if (escaped) {
-        escaped = false;
-      } else if (c == '\\') {
-        escaped = true;
-      } else if (c == '"') {
-        in_string = false;
-      }
-    } else if (c == '"') {
-      in_string = true;
-    } else if (c == '{' || c == '[') {
-      deepest = std::max(deepest, ++depth);
-    } else if (c == '}' || c == ']') {
-      --depth;
-    }
-  }
-  return deepest;
-}
-
 // Warnings once each, in the order they were first given (shared ancestors repeat them).
 void deduplicate(std::vector<std::string>* warnings) {
   std::set<std::string> seen;
@@ -1324,20 +1299,13 @@ GltfDocument load(const fs::path& path) {
   }
 
   // tinygltf converts extras and extensions recursively: bound the nesting before it sees them.
-  if (nesting_depth(json_begin, json_length) > kMaxJsonDepth) {
-    report.fail("",
-                "invalid JSON: nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
-  }
+  if (auto why = json_depth_problem(std::string_view(json_begin, json_length)))
+    report.fail("", *why);
   auto source = std::make_shared<GltfSource>();
   try {
     source->json = Json::parse(json_begin, json_begin + json_length);
   } catch (const Json::exception& e) {  // a syntax error, or a number beyond double (1e400)
-    std::string what = e.what();
-    if (const auto close = what.find("] ");
-        what.rfind("[json.exception", 0) == 0 && close != std::string::npos) {
-      what = what.substr(close + 2);
-    }
-    report.fail("", "invalid JSON: " + what);
+    report.fail("", "invalid JSON: " + json_error_text(e.what()));
   }
   const Json& root = source->json;
   if (!root.is_object()) report.fail("", "invalid JSON: the top level is not an object");
@@ -1683,8 +1651,7 @@ EncodedClip encode(const Reporter& report, const std::string& element, const Glt
                                                         : bytes);
 
   const float time_min = baked.times.front(), time_max = baked.times.back();
-  const auto add_accessor = [&](const std::vector<float>& values, std::uint8_t width,
-                                bool times) {
+  const auto add_accessor = [&](const std::vector<float>& values, std::uint8_t width, bool times) {
     EncodedClip::Accessor a;
     a.byte_offset = out.bytes.size();
     a.count = values.size() / width;
@@ -1966,8 +1933,7 @@ void write(const GltfDocument& doc, std::span<const EncodedClip> clips, const fs
   PendingFile bin(bin_path, "the buffer of " + output.filename().string());
   PendingFile gltf(output);
   if (has_bin) {
-    if (Status written = bin.write(parts); !written)
-      throw Failure{written.error().message};
+    if (Status written = bin.write(parts); !written) throw Failure{written.error().message};
   }
   if (Status written = gltf.write({text}); !written) throw Failure{written.error().message};
   if (has_bin)

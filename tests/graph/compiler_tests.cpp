@@ -44,7 +44,9 @@ class IntProbe final : public Node {
         .type = "IntProbe",
         .category = "Test",
         .doc = "Test node: an Int parameter without a range",
-        .params = {{.name = "count", .type = PinType::int_, .default_value = std::int32_t{0},
+        .params = {{.name = "count",
+                    .type = PinType::int_,
+                    .default_value = std::int32_t{0},
                     .doc = "any Int"}},
     };
     return d;
@@ -156,9 +158,10 @@ TEST_CASE("compile error: a number beyond float range names the number's element
   CHECK(contains(f.single(clip_and_out + R"(, "v": {"type": "Vec3Add", "a": [0, 1e39, 0]})",
                           "walk_plant.json: nodes.v.a[1]: "),
                  beyond));
-  CHECK(contains(f.single(clip_and_out + R"(, "q": {"type": "ConstQuat", "value": [0, 0, 0, 1e300]})",
-                          "walk_plant.json: nodes.q.value[3]: "),
-                 beyond));
+  CHECK(
+      contains(f.single(clip_and_out + R"(, "q": {"type": "ConstQuat", "value": [0, 0, 0, 1e300]})",
+                        "walk_plant.json: nodes.q.value[3]: "),
+               beyond));
   CHECK(contains(f.single(clip_and_out + R"(, "t": {"type": "ConstTransform",
                                                   "value": {"scale": [1, 1, 1e39]}})",
                           "walk_plant.json: nodes.t.value.scale[2]: "),
@@ -174,8 +177,8 @@ TEST_CASE("compile error: an Int beyond 32 bits, however the JSON holds it", "[g
   // 18446744073709551615 is an unsigned in the JSON; read as a long long it wrapped to -1, which
   // a parameter without a range took.
   Fixture f;
-  for (const char* count : {"18446744073709551615", "9223372036854775808", "4294967295",
-                            "2147483648", "-2147483649"}) {
+  for (const char* count :
+       {"18446744073709551615", "9223372036854775808", "4294967295", "2147483648", "-2147483649"}) {
     INFO(count);
     CHECK(contains(f.single(clip_and_out + R"(, "p": {"type": "IntProbe", "count": )" + count + "}",
                             "walk_plant.json: nodes.p.count: "),
@@ -206,11 +209,10 @@ TEST_CASE("compile error: missing required input", "[graph]") {
 
 TEST_CASE("compile error: missing required parameter", "[graph]") {
   Fixture f;
-  const auto e =
-      f.single(R"("clip": {"type": "SampleClip", "clip": "Walk"},
+  const auto e = f.single(R"("clip": {"type": "SampleClip", "clip": "Walk"},
                   "mod": {"type": "ModifyBone", "pose": "@clip"},
                   "out": {"type": "OutputPose", "pose": "@mod"})",
-               "walk_plant.json: nodes.mod.bone: ");
+                          "walk_plant.json: nodes.mod.bone: ");
   CHECK(contains(e, "missing required parameter (Bone"));
 }
 
@@ -381,6 +383,27 @@ TEST_CASE("parse errors name the file and the element, all at once", "[graph]") 
     CHECK(lines[5] == "g.json: nodes.a: missing \"type\"");
     CHECK(lines[6].rfind("g.json: nodes.b: a node must be an object", 0) == 0);
   }
+  SECTION("nested too deep for the JSON parser, or a value too long to quote") {
+    // 100000 levels overflowed the stack in the JSON library (found by fuzzing under ASan).
+    const std::string deep = R"({"ikgraph": 1, "nodes": {"c": {"type": "ConstFloat", "value": )" +
+                             std::string(100000, '[') + std::string(100000, ']') + "}}}";
+    auto r = parse_graph(deep, "g.json");
+    REQUIRE_FALSE(r.ok());
+    CHECK(r.error().message == "g.json: invalid JSON: nested deeper than 256 levels");
+    // A number of a million digits: the JSON library's message quotes all of it.
+    auto overflow = parse_graph(R"({"ikgraph": )" + std::string(1 << 20, '9') + "}", "g.json");
+    REQUIRE_FALSE(overflow.ok());
+    CHECK(overflow.error().message.starts_with("g.json: invalid JSON: "));
+    CHECK(overflow.error().message.size() < 240);
+    // A link of a megabyte is quoted in 40 characters.
+    auto link = parse_graph(R"({"ikgraph": 1, "nodes": {"a": {"type": "OutputPose", "pose": "@)" +
+                                std::string(1 << 20, '.') + "\"}}}",
+                            "g.json");
+    REQUIRE_FALSE(link.ok());
+    CHECK(link.error().message ==
+          "g.json: nodes.a.pose: bad link \"@...................................... "
+          "(expected \"@id\" or \"@id.pin\")");
+  }
   SECTION("missing version and nodes") {
     auto r = parse_graph("{}", "g.json");
     REQUIRE_FALSE(r.ok());
@@ -440,4 +463,26 @@ TEST_CASE("load_graph reads a file and names it in messages", "[graph]") {
   auto folder = load_graph(dir.path());
   REQUIRE_FALSE(folder.ok());
   CHECK(contains(folder.error().message, "not a regular file"));
+}
+
+TEST_CASE("compile error: a constant nested too deep, in a graph built in code", "[graph]") {
+  // A GraphFile made by a program skips the graph file's depth check: the compiler checks again.
+  Fixture f;
+  Result<GraphFile> file = parse_graph(R"({"ikgraph": 1, "nodes": {)" + clip_and_out +
+                                           R"(, "c": {"type": "ConstFloat", "value": 1}}})",
+                                       "built.json");
+  REQUIRE(file.ok());
+  const int c = file->find("c");
+  REQUIRE(c >= 0);
+  file->nodes[c].fields[0].literal = std::string(100000, '[') + std::string(100000, ']');
+  Result<CompiledGraphPtr> graph =
+      compile(*file, CompileTarget{&f.skeleton, f.clips}, test_registry());
+  REQUIRE_FALSE(graph.ok());
+  CHECK(graph.error().message ==
+        "built.json: nodes.c.value: invalid JSON: nested deeper than 256 levels");
+  // A number beyond double threw out of compile(); long constants are quoted short.
+  file->nodes[c].fields[0].literal = "[" + std::string(1 << 20, '1') + "]";
+  graph = compile(*file, CompileTarget{&f.skeleton, f.clips}, test_registry());
+  REQUIRE_FALSE(graph.ok());
+  CHECK(graph.error().message.size() < 120);
 }

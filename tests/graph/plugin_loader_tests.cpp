@@ -331,5 +331,40 @@ TEST_CASE("Descriptor JSON and keys are checked, every problem reported", "[plug
   CHECK(d->modules[0].library == "libm.so");
 }
 
+TEST_CASE("A descriptor nested too deep, or with huge values, is one short line", "[plugin]") {
+  TempDir dir("ikg_plugins");
+  const fs::path file = dir / "Deep.plugin.json";
+  // 100000 levels overflowed the stack in the JSON library (found by fuzzing under ASan).
+  write_file(file, std::string(100000, '[') + std::string(100000, ']'));
+  Result<PluginDescriptor> deep = read_plugin_descriptor(file);
+  REQUIRE_FALSE(deep.ok());
+  CHECK(deep.error().message == file.string() + ": invalid JSON: nested deeper than 256 levels");
+  // A value of a megabyte where an integer or a string belongs is quoted in 40 characters.
+  std::string huge = "[1";
+  for (int i = 0; i < (1 << 18); ++i) huge += ",1";
+  huge += "]";
+  const std::string huge_name = "\"" + std::string(1 << 20, '-') + "\"";
+  for (const auto& [key, value] :
+       std::vector<std::pair<std::string, std::string>>{{"ApiVersion", huge},
+                                                        {"Name", huge},
+                                                        {"Name", huge_name},
+                                                        {"NodeTypes", "[" + huge + "]"}}) {
+    INFO(key);
+    write_file(file, descriptor_json(key, value));
+    Result<PluginDescriptor> d = read_plugin_descriptor(file);
+    REQUIRE_FALSE(d.ok());
+    const std::vector<std::string> lines = error_lines(d.error());
+    REQUIRE(lines.size() == 1);
+    CHECK(lines[0].starts_with(file.string() + ": " + key));
+    CHECK(lines[0].size() < file.string().size() + 120);
+  }
+  // A number of a million digits: the JSON library's message quotes all of it.
+  write_file(file, descriptor_json("Version", std::string(1 << 20, '9')));
+  Result<PluginDescriptor> overflow = read_plugin_descriptor(file);
+  REQUIRE_FALSE(overflow.ok());
+  CHECK(overflow.error().message.starts_with(file.string() + ": invalid JSON: "));
+  CHECK(overflow.error().message.size() < file.string().size() + 240);
+}
+
 }  // namespace
 }  // namespace ikg

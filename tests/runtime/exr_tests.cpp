@@ -1,7 +1,11 @@
 // OpenEXR animation textures: round trip against FK × inverse bind, determinism, one-line errors.
 #include <algorithm>
 #include <catch2/catch.hpp>
+#include <chrono>
+#include <cstdint>
+#include <cstring>
 #include <filesystem>
+#include <random>
 #include <set>
 #include <string>
 #include <vector>
@@ -34,13 +38,15 @@ Walker walker() {
   w.clip.frames.resize(w.clip.times.size() * skeleton.joint_count());
   ikg::SamplingCache cache;
   for (std::size_t f = 0; f < w.clip.times.size(); ++f)
-    ikg::sample(bound, skeleton, w.clip.times[f], cache,
-                std::span(w.clip.frames).subspan(f * skeleton.joint_count(), skeleton.joint_count()));
+    ikg::sample(
+        bound, skeleton, w.clip.times[f], cache,
+        std::span(w.clip.frames).subspan(f * skeleton.joint_count(), skeleton.joint_count()));
   return w;
 }
 
 // Model-space matrices by walking the parents, independently of local_to_model.
-std::vector<ikg::Mat4> model_matrices(const ikg::Skeleton& s, std::span<const ikg::Transform> local) {
+std::vector<ikg::Mat4> model_matrices(const ikg::Skeleton& s,
+                                      std::span<const ikg::Transform> local) {
   std::vector<ikg::Mat4> model(s.joint_count());
   for (int j = 0; j < s.joint_count(); ++j)
     model[j] = s.parents[j] < 0 ? local[j].matrix() : model[s.parents[j]] * local[j].matrix();
@@ -49,7 +55,8 @@ std::vector<ikg::Mat4> model_matrices(const ikg::Skeleton& s, std::span<const ik
 
 std::set<std::string> listing(const fs::path& folder) {
   std::set<std::string> names;
-  for (const auto& entry : fs::directory_iterator(folder)) names.insert(entry.path().filename().string());
+  for (const auto& entry : fs::directory_iterator(folder))
+    names.insert(entry.path().filename().string());
   return names;
 }
 
@@ -86,33 +93,38 @@ TEST_CASE("an animation texture round-trips the walker's skinning matrices", "[r
 
   float max_error = 0.0f;
   for (int f = 0; f < frames; ++f) {
-    const auto model = model_matrices(skeleton, std::span(w.clip.frames).subspan(f * joints, joints));
+    const auto model =
+        model_matrices(skeleton, std::span(w.clip.frames).subspan(f * joints, joints));
     for (int j = 0; j < joints; ++j) {
       const ikg::Mat4 expected = model[j] * skeleton.inverse_bind[j];
       const Eigen::Matrix<float, 3, 4> got = texture->matrix(f, j);
       const float scale = std::max(1.0f, expected.topRows<3>().cwiseAbs().maxCoeff());
       max_error = std::max(max_error, (got - expected.topRows<3>()).cwiseAbs().maxCoeff() / scale);
       // The texels hold the rows: texel 3j + r is row r.
-      const float* texel = texture->texels.data() + (static_cast<std::size_t>(f) * 3 * joints + 3 * j + 1) * 4;
+      const float* texel =
+          texture->texels.data() + (static_cast<std::size_t>(f) * 3 * joints + 3 * j + 1) * 4;
       CHECK(texel[3] == got(1, 3));
     }
   }
   CHECK(max_error < 1e-5f);
 }
 
-TEST_CASE("the rest pose bakes to identity skinning matrices for the skin's joints", "[runtime][exr]") {
+TEST_CASE("the rest pose bakes to identity skinning matrices for the skin's joints",
+          "[runtime][exr]") {
   const Walker w = walker();
   const ikg::Skeleton& skeleton = w.doc.skeletons[0];
   ikg::test::TempDir dir;
   REQUIRE(ikg::write_animation_texture(dir / "rest.exr", skeleton, std::vector<float>{0.0f},
-                                       skeleton.rest, 30.0f).ok());
+                                       skeleton.rest, 30.0f)
+              .ok());
   const auto texture = ikg::read_animation_texture(dir / "rest.exr");
   REQUIRE(texture.ok());
   CHECK(texture->clip.empty());
   for (int j = 0; j < skeleton.joint_count(); ++j) {
     if (!skeleton.in_skin[j]) continue;
     INFO(skeleton.names[j]);
-    CHECK((texture->matrix(0, j) - Eigen::Matrix<float, 3, 4>::Identity()).cwiseAbs().maxCoeff() < 1e-4f);
+    CHECK((texture->matrix(0, j) - Eigen::Matrix<float, 3, 4>::Identity()).cwiseAbs().maxCoeff() <
+          1e-4f);
   }
 }
 
@@ -120,7 +132,8 @@ TEST_CASE("animation textures are deterministic byte for byte", "[runtime][exr]"
   const Walker w = walker();
   ikg::test::TempDir dir;
   REQUIRE(ikg::write_animation_texture(dir / "a.exr", w.doc.skeletons[0], w.clip, w.fps).ok());
-  REQUIRE(ikg::write_animation_texture(dir / "other name.exr", w.doc.skeletons[0], w.clip, w.fps).ok());
+  REQUIRE(
+      ikg::write_animation_texture(dir / "other name.exr", w.doc.skeletons[0], w.clip, w.fps).ok());
   const std::string a = ikg::test::read_file(dir / "a.exr");
   CHECK(a.size() > 1000);
   CHECK(a.compare(0, 4, "\x76\x2f\x31\x01") == 0);  // the EXR magic number
@@ -182,4 +195,80 @@ TEST_CASE("animation texture errors are one line naming the file, and nothing is
     REQUIRE_FALSE(r.ok());
     CHECK(one_line_naming(r.error().message, dir / "cut.exr"));
   }
+}
+
+TEST_CASE("an EXR header claiming more than the file holds is refused at once, by name",
+          "[runtime][exr]") {
+  // OpenEXR allocated what an attribute's size claimed before failing: ikg.clip claiming 2 GB took
+  // 2 GB and 7-8 s. Every attribute of the walker's texture, given a random size past the end.
+  const Walker w = walker();
+  ikg::test::TempDir dir;
+  const fs::path good = dir / "good.exr";
+  REQUIRE(ikg::write_animation_texture(good, w.doc.skeletons[0], w.clip, w.fps).ok());
+  const std::string bytes = ikg::test::read_file(good);
+  REQUIRE(ikg::read_animation_texture(good).ok());
+  REQUIRE(ikg::read_heightfield(good).ok());
+
+  std::mt19937 rng(7321);
+  const fs::path bad = dir / "bad.exr";
+  for (const std::string name :
+       {"channels", "compression", "dataWindow", "displayWindow", "lineOrder", "pixelAspectRatio",
+        "screenWindowCenter", "screenWindowWidth", "ikg.clip", "ikg.fps", "ikg.frameCount",
+        "ikg.frameTimes", "ikg.jointCount", "ikg.jointNames", "ikg.layoutVersion"}) {
+    const std::size_t at = bytes.find(name + '\0');
+    REQUIRE(at != std::string::npos);
+    const std::size_t size_at = bytes.find('\0', at + name.size() + 1) + 1;  // past the type
+    for (int trial = 0; trial < 4; ++trial) {
+      const std::uint32_t claimed = std::uniform_int_distribution<std::uint32_t>(
+          static_cast<std::uint32_t>(bytes.size()), 0x7fffffffu)(rng);
+      std::string patched = bytes;
+      std::memcpy(patched.data() + size_at, &claimed, 4);
+      ikg::test::write_file(bad, patched);
+      INFO(name << " claiming " << claimed << " bytes");
+      const auto start = std::chrono::steady_clock::now();
+      const auto texture = ikg::read_animation_texture(bad);
+      const auto field = ikg::read_heightfield(bad);
+      CHECK(std::chrono::steady_clock::now() - start < std::chrono::seconds(1));
+      REQUIRE_FALSE(texture.ok());
+      REQUIRE_FALSE(field.ok());
+      const std::string expected = bad.string() + ": " + name + ": a ";
+      CHECK(texture.error().message.starts_with(expected));
+      CHECK(field.error().message == texture.error().message);
+      CHECK(one_line_naming(texture.error().message, bad));
+    }
+  }
+}
+
+TEST_CASE("an EXR data window too large for its file is refused before OpenEXR sizes it",
+          "[runtime][exr]") {
+  ikg::Heightfield field;
+  field.width = field.height = 4;
+  field.size = ikg::Vec2(3.0f, 3.0f);
+  field.heights.assign(16, 0.0f);
+  ikg::test::TempDir dir;
+  REQUIRE(ikg::write_heightfield(dir / "good.exr", field).ok());
+  const std::string bytes = ikg::test::read_file(dir / "good.exr");
+  const std::string key("dataWindow\0box2i\0", 17);
+  const std::size_t at = bytes.find(key);
+  REQUIRE(at != std::string::npos);
+  const auto with_max = [&](std::int32_t max_x, std::int32_t max_y) {
+    std::string patched = bytes;
+    std::memcpy(patched.data() + at + key.size() + 4 + 8, &max_x, 4);
+    std::memcpy(patched.data() + at + key.size() + 4 + 12, &max_y, 4);
+    ikg::test::write_file(dir / "bad.exr", patched);
+    const auto start = std::chrono::steady_clock::now();
+    auto r = ikg::read_heightfield(dir / "bad.exr");
+    CHECK(std::chrono::steady_clock::now() - start < std::chrono::seconds(1));
+    REQUIRE_FALSE(r.ok());
+    CHECK(one_line_naming(r.error().message, dir / "bad.exr"));
+    return r.error().message;
+  };
+  // 2^24 rows of ZIP (16 per chunk) need a 8 MiB offset table in a file of a few hundred bytes.
+  CHECK(with_max(3, (1 << 24) - 1) ==
+        (dir / "bad.exr").string() + ": dataWindow: 4x16777216 texels need an offset table of " +
+            "1048576 chunks, past the end of the file (" + std::to_string(bytes.size()) +
+            " bytes)");
+  // 2^31 texels in one row: one chunk, but a line buffer of 8 GiB.
+  CHECK(with_max(0x7ffffffe, 0) ==
+        (dir / "bad.exr").string() + ": dataWindow: 2147483647x1 texels is too large");
 }

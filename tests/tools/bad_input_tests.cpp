@@ -2,9 +2,12 @@
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
+#include <cstdint>
+#include <cstring>
 #include <functional>
 #include <nlohmann/json.hpp>
 
+#include "ikg/runtime/exr.h"
 #include "support/test_support.h"
 
 namespace fs = std::filesystem;
@@ -230,8 +233,9 @@ TEST_CASE("ikgraph test: a number beyond float, or a negative distance, is bad i
                  "x.test.json: expect[0].tolerance");
   check_rejected(run_spec("", R"({"bone": "foot_l", "frames": "all", "max_step": -1})"),
                  "x.test.json: expect[0].max_step");
-  check_rejected(run_spec("", R"({"bone": "foot_l", "frames": "all", "max_step_from_source": true})"),
-                 "x.test.json: expect[0].max_step_from_source");
+  check_rejected(
+      run_spec("", R"({"bone": "foot_l", "frames": "all", "max_step_from_source": true})"),
+      "x.test.json: expect[0].max_step_from_source");
   // "The first frame at or after" a time past the clip is no frame, as a frame past it is none.
   check_rejected(run_spec("", R"({"bone": "foot_l", "time": 1e39, "position": [0, 0, 0]})"),
                  "x.test.json: expect[0].time");
@@ -239,7 +243,8 @@ TEST_CASE("ikgraph test: a number beyond float, or a negative distance, is bad i
   ikg::test::write_file(dir / "v.test.json", R"({"ikgraph_test": 1e39})");
   check_rejected(run_ikgraph("test " + quoted(dir / "v.test.json")), "v.test.json: ikgraph_test");
   // In range, the same kinds of values run.
-  const auto ok = run_spec(", \"fps\": 1", R"({"bone": "foot_l", "time": 0, "position": [0, 3.4e38, 0],
+  const auto ok =
+      run_spec(", \"fps\": 1", R"({"bone": "foot_l", "time": 0, "position": [0, 3.4e38, 0],
                                                "tolerance": 1e39})");
   INFO(ok.err);
   CHECK(ok.exit_code == 0);
@@ -255,9 +260,10 @@ TEST_CASE("resample's --fps and a spec's fps are rates in [1, 1000] frames per s
     check_rejected(run_ikgraph("resample " + quoted(input) + " --output " + quoted(dir / "r.glb") +
                                " --fps " + fps),
                    "--fps: ");
-    ikg::test::write_file(dir / "x.test.json",
-                          spec_text(std::string(", \"fps\": ") + (fps == std::string("inf") ? "1e39" : fps),
-                                    R"({"bone": "foot_l", "frame": 0, "max_step": 1})"));
+    ikg::test::write_file(
+        dir / "x.test.json",
+        spec_text(std::string(", \"fps\": ") + (fps == std::string("inf") ? "1e39" : fps),
+                  R"({"bone": "foot_l", "frame": 0, "max_step": 1})"));
     check_rejected(run_ikgraph("test " + quoted(dir / "x.test.json")), "x.test.json: fps: ");
   }
   CHECK_FALSE(fs::exists(dir / "r.glb"));
@@ -362,7 +368,8 @@ TEST_CASE("ikgraph test: a damaged snapshot file is one line naming it", "[tools
   // A frame short of its joints, or a joint short of its ten numbers, was read past its end.
   ikg::test::TempDir dir;
   ikg::test::write_file(dir / "x.test.json", spec_text("", R"({"snapshot": "snap.json"})"));
-  REQUIRE(run_ikgraph("test " + quoted(dir / "x.test.json") + " --update-snapshots").exit_code == 0);
+  REQUIRE(run_ikgraph("test " + quoted(dir / "x.test.json") + " --update-snapshots").exit_code ==
+          0);
   auto good = nlohmann::json::parse(ikg::test::read_file(dir / "snap.json"));
   const auto damaged = [&](const std::function<void(nlohmann::json&)>& damage) {
     nlohmann::json j = good;
@@ -375,7 +382,8 @@ TEST_CASE("ikgraph test: a damaged snapshot file is one line naming it", "[tools
   check_rejected(damaged([](auto& j) { j["frames"][2][0][4] = "x"; }), "snap.json: frames[2][0]");
   check_rejected(damaged([](auto& j) { j.erase("frames"); }), "snap.json: frames");
   check_rejected(damaged([](auto& j) { j.erase("joints"); }), "snap.json: joints");
-  check_rejected(damaged([](auto& j) { j["ikgraph_snapshot"] = 1e39; }), "snap.json: ikgraph_snapshot");
+  check_rejected(damaged([](auto& j) { j["ikgraph_snapshot"] = 1e39; }),
+                 "snap.json: ikgraph_snapshot");
   check_rejected(damaged([](auto& j) { j = nlohmann::json::array(); }), "snap.json");
   fs::remove(dir / "snap.json");
   fs::create_directory(dir / "snap.json");
@@ -386,4 +394,109 @@ TEST_CASE("ikgraph test: a damaged snapshot file is one line naming it", "[tools
     return damaged([](auto& j) { j["frames"].erase(0); });
   }();
   CHECK(fewer.exit_code == 1);
+}
+
+TEST_CASE("JSON nested 100000 deep is one line for every file the CLI reads", "[tools][cli]") {
+  // Each overflowed the stack in the JSON library under ASan (found by fuzzing).
+  ikg::test::TempDir dir;
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  const std::string message = ": invalid JSON: nested deeper than 256 levels";
+  const auto input = ikg::test::sample_character();
+  ikg::test::write_file(dir / "deep.json", deep);
+  check_rejected(run_ikgraph("graph dot " + quoted(dir / "deep.json")), "deep.json" + message);
+  check_rejected(run_ikgraph("bake " + quoted(dir / "deep.json") + " --input " + quoted(input) +
+                             " --output " + quoted(dir / "out.glb")),
+                 "deep.json" + message);
+  ikg::test::write_file(dir / "deep.test.json", deep);
+  check_rejected(run_ikgraph("test " + quoted(dir / "deep.test.json")), "deep.test.json" + message);
+  ikg::test::write_file(dir / "Deep.plugin.json", deep);
+  check_rejected(run_ikgraph("graph nodes --plugin " + quoted(dir / "Deep.plugin.json")),
+                 "Deep.plugin.json" + message);
+  // A snapshot: read to compare, and read before --update-snapshots replaces it.
+  ikg::test::write_file(dir / "x.test.json", spec_text("", R"({"snapshot": "snap.json"})"));
+  ikg::test::write_file(dir / "snap.json", deep);
+  check_rejected(run_ikgraph("test " + quoted(dir / "x.test.json")), "snap.json" + message);
+  check_rejected(run_ikgraph("test " + quoted(dir / "x.test.json") + " --update-snapshots"),
+                 "snap.json exists and is not a snapshot file");
+  CHECK(ikg::test::read_file(dir / "snap.json") == deep);
+  CHECK_FALSE(fs::exists(dir / "out.glb"));
+}
+
+TEST_CASE("a spec value of a megabyte is quoted in a short line", "[tools][cli]") {
+  ikg::test::TempDir dir;
+  std::string huge = "[1";
+  for (int i = 0; i < (1 << 18); ++i) huge += ",1";
+  huge += "]";
+  ikg::test::write_file(
+      dir / "x.test.json",
+      spec_text("", R"({"bone": "foot_l", "frame": )" + huge + R"(, "position": [0, 0, 0]})"));
+  const auto r = run_ikgraph("test " + quoted(dir / "x.test.json"));
+  check_rejected(r, "expect[0].frame");
+  CHECK(r.err.size() < (dir / "x.test.json").string().size() + 120);
+}
+
+TEST_CASE("an empty path names its option, for every path of every command", "[tools][cli]") {
+  // `ikgraph info ""` printed ": file not found".
+  ikg::test::TempDir dir;
+  const std::string in = quoted(ikg::test::sample_character());
+  const std::string graph = quoted(fs::path(IKG_SOURCE_DIR) / "samples/graphs/identity.json");
+  const std::string out = quoted(dir / "out.glb");
+  const std::pair<std::string, std::string> cases[] = {
+      {"info ''", "file"},
+      {"pose '' --times 0", "file"},
+      {"resample '' --output " + out, "file"},
+      {"resample " + in + " --output ''", "--output"},
+      {"graph check '' --input " + in, "graph"},
+      {"graph check " + graph + " --input ''", "--input"},
+      {"graph dot ''", "graph"},
+      {"graph dot " + graph + " --input ''", "--input"},
+      {"bake '' --input " + in + " --output " + out, "graph"},
+      {"bake " + graph + " --input '' --output " + out, "--input"},
+      {"bake " + graph + " --input " + in + " --input '' --output-dir " + quoted(dir.path()),
+       "--input"},
+      {"bake " + graph + " --input " + in + " --output ''", "--output"},
+      {"bake " + graph + " --input " + in + " --output-dir ''", "--output-dir"},
+      {"bake " + graph + " --input " + in + " --output " + out + " --exr ''", "--exr"},
+      {"bake " + graph + " --input " + in + " --output " + out + " --report ''", "--report"},
+      {"bake " + graph + " --input " + in + " --output " + out + " --html ''", "--html"},
+      {"test ''", "specs"},
+      {"info " + in + " --plugin ''", "--plugin"},
+  };
+  for (const auto& [args, option] : cases) {
+    INFO(args);
+    check_rejected(run_ikgraph(args), option + ": empty path");
+  }
+  CHECK(fs::is_empty(dir.path()));
+}
+
+TEST_CASE("a heightfield whose header claims 2 GB is refused at once, naming the attribute",
+          "[tools][cli][bake]") {
+  // OpenEXR allocated the 2 GB an attribute's size claimed before failing, 7-8 s later.
+  ikg::test::TempDir dir;
+  ikg::Heightfield field;
+  field.width = field.height = 4;
+  field.size = ikg::Vec2(3.0f, 3.0f);
+  field.heights.assign(16, 0.0f);
+  REQUIRE(ikg::write_heightfield(dir / "ground.exr", field).ok());
+  std::string bytes = ikg::test::read_file(dir / "ground.exr");
+  const std::string key("ikg.heightfield.scale\0float\0", 28);
+  const std::size_t at = bytes.find(key);
+  REQUIRE(at != std::string::npos);
+  const std::uint32_t claimed = 0x7ffffff0u;
+  std::memcpy(bytes.data() + at + key.size(), &claimed, 4);
+  ikg::test::write_file(dir / "ground.exr", bytes);
+  const std::string graph_text =
+      ikg::test::read_file(fs::path(IKG_SOURCE_DIR) / "samples/graphs/walker_terrain_slope.json");
+  std::string graph = graph_text;
+  const std::string reference = "\"../terrain.exr\"";
+  graph.replace(graph.find(reference), reference.size(), "\"ground.exr\"");
+  ikg::test::write_file(dir / "g.json", graph);
+  const auto start = std::chrono::steady_clock::now();
+  const auto r =
+      run_ikgraph("bake " + quoted(dir / "g.json") + " --input " +
+                  quoted(ikg::test::sample_character()) + " --output " + quoted(dir / "out.glb"));
+  CHECK(std::chrono::steady_clock::now() - start < std::chrono::seconds(1));
+  check_rejected(r, "ground.exr: ikg.heightfield.scale: a float attribute of 2147483632 bytes");
+  CHECK(ikg::test::read_file(dir / "ground.exr") == bytes);
+  CHECK_FALSE(fs::exists(dir / "out.glb"));
 }

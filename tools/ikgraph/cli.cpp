@@ -14,6 +14,13 @@ int fail(const Error& error) {
   return exit_bad_input;
 }
 
+const CLI::Validator& non_empty_path() {
+  // No description: the help text shows the option's own.
+  static const CLI::Validator validator(
+      [](const std::string& value) { return value.empty() ? std::string("empty path") : ""; }, "");
+  return validator;
+}
+
 void print_warnings(const std::vector<std::string>& warnings) {
   for (const std::string& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
 }

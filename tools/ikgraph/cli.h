@@ -26,6 +26,11 @@ int fail(const Error& error);
 // Prints "warning: ..." lines on stderr.
 void print_warnings(const std::vector<std::string>& warnings);
 
+// For every option or argument naming a file or folder: "" is refused while parsing, as
+// "ikgraph: --output: empty path (see ikgraph --help)", instead of being looked up as a file
+// named "" (": file not found").
+const CLI::Validator& non_empty_path();
+
 // A subcommand's body runs after parsing; its result is the process's exit code.
 using Run = std::function<int()>;
 

@@ -13,7 +13,8 @@ int main(int argc, char** argv) {
   app.fallthrough();  // --plugin may come after the command's own arguments
   std::vector<std::string> plugins;
   app.add_option("--plugin", plugins,
-                 "Load a plugin: a *.plugin.json descriptor or a folder holding one (repeatable)");
+                 "Load a plugin: a *.plugin.json descriptor or a folder holding one (repeatable)")
+      ->check(ikg::cli::non_empty_path());
 
   ikg::cli::Run run;
   ikg::cli::add_info_command(app, run);

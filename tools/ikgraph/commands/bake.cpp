@@ -156,21 +156,26 @@ int run_bake(const BakeCommandOptions& o) {
 
 void add_bake_command(CLI::App& app, Run& run) {
   auto o = std::make_shared<BakeCommandOptions>();
-  CLI::App* cmd = app.add_subcommand("bake", "Evaluate a graph at every frame of clips; write glTF");
-  cmd->add_option("graph", o->graph, "Graph file (.json)")->required();
+  CLI::App* cmd =
+      app.add_subcommand("bake", "Evaluate a graph at every frame of clips; write glTF");
+  cmd->add_option("graph", o->graph, "Graph file (.json)")->required()->check(non_empty_path());
   cmd->add_option("--input", o->inputs,
                   "Source glTF (.gltf or .glb); never modified; repeatable (with --output-dir)")
-      ->required();
-  cmd->add_option("--output,-o", o->output, "Output .glb or .gltf (one input)");
+      ->required()
+      ->check(non_empty_path());
+  cmd->add_option("--output,-o", o->output, "Output .glb or .gltf (one input)")
+      ->check(non_empty_path());
   cmd->add_option("--output-dir", o->output_dir,
-                  "Existing folder for the baked copies, each named like its input");
+                  "Existing folder for the baked copies, each named like its input")
+      ->check(non_empty_path());
   cmd->add_option("--jobs,-j", o->jobs,
                   "Threads baking clips at once (default: every core); the output is the same "
                   "for any count");
   cmd->add_option("--exr", o->exr,
                   "Also write the baked clip as an OpenEXR animation texture (skinning matrices, "
                   "docs/exr-animation-texture.md); with --all-clips, one file per clip: "
-                  "STEM_CLIP.exr");
+                  "STEM_CLIP.exr")
+      ->check(non_empty_path());
   cmd->add_option("--skin", o->skin, "Skeleton by skin name or index (default: 0)");
   auto* clip = cmd->add_option("--clip", o->clip, "The clip to bake (default: the first)");
   auto* all = cmd->add_flag("--all-clips", o->all_clips, "Bake every clip");
@@ -179,9 +184,12 @@ void add_bake_command(CLI::App& app, Run& run) {
       ->each([o](const std::string&) { o->fps_given = true; });
   cmd->add_option("--report", o->report,
                   "Write a JSON report: per node and clip, and the motion-quality metrics of the "
-                  "source and the baked clip");
-  cmd->add_option("--html", o->html,
-                  "Write the motion-quality report as a self-contained HTML page (plots, filmstrip)");
+                  "source and the baked clip")
+      ->check(non_empty_path());
+  cmd->add_option(
+         "--html", o->html,
+         "Write the motion-quality report as a self-contained HTML page (plots, filmstrip)")
+      ->check(non_empty_path());
   cmd->add_option("--feet", o->feet,
                   "Feet the quality report measures, ANKLE[:TOE],... (default: the graph's "
                   "FootPlant node, else the legs guessed from the skeleton)");

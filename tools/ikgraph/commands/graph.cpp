@@ -62,16 +62,19 @@ void add_graph_command(CLI::App& app, Run& run) {
   nodes->add_flag("--json", o->json, "Print JSON");
   nodes->callback([&run, o] { run = [o] { return run_nodes(*o); }; });
 
-  CLI::App* check = cmd->add_subcommand("check", "Compile a graph against a file; report every error");
-  check->add_option("graph", o->graph, "Graph file (.json)")->required();
+  CLI::App* check =
+      cmd->add_subcommand("check", "Compile a graph against a file; report every error");
+  check->add_option("graph", o->graph, "Graph file (.json)")->required()->check(non_empty_path());
   check->add_option("--input", o->input, "glTF file whose skeleton and clips the graph uses")
-      ->required();
+      ->required()
+      ->check(non_empty_path());
   check->add_option("--skin", o->skin, "Skeleton by skin name or index (default: 0)");
   check->callback([&run, o] { run = [o] { return run_check(*o); }; });
 
   CLI::App* dot = cmd->add_subcommand("dot", "Print a graph as Graphviz DOT");
-  dot->add_option("graph", o->graph, "Graph file (.json)")->required();
-  dot->add_option("--input", o->input, "Compile first and show the schedule and culled nodes");
+  dot->add_option("graph", o->graph, "Graph file (.json)")->required()->check(non_empty_path());
+  dot->add_option("--input", o->input, "Compile first and show the schedule and culled nodes")
+      ->check(non_empty_path());
   dot->add_option("--skin", o->skin, "Skeleton by skin name or index (default: 0)");
   dot->callback([&run, o] { run = [o] { return run_dot(*o); }; });
 }

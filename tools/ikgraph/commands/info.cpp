@@ -115,7 +115,9 @@ int run_info(const InfoOptions& o) {
 void add_info_command(CLI::App& app, Run& run) {
   auto options = std::make_shared<InfoOptions>();
   CLI::App* cmd = app.add_subcommand("info", "List a glTF file's skeletons and clips");
-  cmd->add_option("file", options->file, "glTF file (.gltf or .glb)")->required();
+  cmd->add_option("file", options->file, "glTF file (.gltf or .glb)")
+      ->required()
+      ->check(non_empty_path());
   cmd->add_flag("--json", options->json, "Print JSON instead of text");
   cmd->callback([&run, options] { run = [options] { return run_info(*options); }; });
 }

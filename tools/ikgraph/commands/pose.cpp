@@ -1,4 +1,6 @@
 // `ikgraph pose FILE --times ...`: world matrices of a skeleton's nodes, sampled from a clip.
+#include "ikg/runtime/pose.h"
+
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -7,7 +9,6 @@
 #include "cli.h"
 #include "ikg/runtime/forward_kinematics.h"
 #include "ikg/runtime/gltf.h"
-#include "ikg/runtime/pose.h"
 #include "ikg/runtime/sampling.h"
 
 namespace ikg::cli {
@@ -70,8 +71,7 @@ int run_pose(const PoseOptions& o) {
       for (int j : order) {
         const Mat4& m = pose.model[j];
         nodes[std::to_string(skeleton.gltf_node[j])] = {
-            {"name", skeleton.names[j]},
-            {"world", std::vector<float>(m.data(), m.data() + 16)}};
+            {"name", skeleton.names[j]}, {"world", std::vector<float>(m.data(), m.data() + 16)}};
       }
       out["frames"].push_back({{"t", t}, {"nodes", std::move(nodes)}});
     } else {
@@ -92,8 +92,11 @@ int run_pose(const PoseOptions& o) {
 
 void add_pose_command(CLI::App& app, Run& run) {
   auto options = std::make_shared<PoseOptions>();
-  CLI::App* cmd = app.add_subcommand("pose", "Print the world matrices of a skeleton at given times");
-  cmd->add_option("file", options->file, "glTF file (.gltf or .glb)")->required();
+  CLI::App* cmd =
+      app.add_subcommand("pose", "Print the world matrices of a skeleton at given times");
+  cmd->add_option("file", options->file, "glTF file (.gltf or .glb)")
+      ->required()
+      ->check(non_empty_path());
   cmd->add_option("--skin", options->skin, "Skeleton by skin name or index (default: 0)");
   cmd->add_option("--clip", options->clip, "Clip by name or index (default: 0)");
   cmd->add_option("--times", options->times, "Comma-separated times in seconds")->required();

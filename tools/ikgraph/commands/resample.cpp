@@ -79,15 +79,18 @@ int run_resample(const ResampleOptions& o) {
 
 void add_resample_command(CLI::App& app, Run& run) {
   auto options = std::make_shared<ResampleOptions>();
-  CLI::App* cmd =
-      app.add_subcommand("resample", "Write a copy of a glTF file with its clips re-keyed (LINEAR)");
-  cmd->add_option("file", options->file, "glTF file (.gltf or .glb)")->required();
+  CLI::App* cmd = app.add_subcommand(
+      "resample", "Write a copy of a glTF file with its clips re-keyed (LINEAR)");
+  cmd->add_option("file", options->file, "glTF file (.gltf or .glb)")
+      ->required()
+      ->check(non_empty_path());
   cmd->add_option("--output,-o", options->output, "Output .glb or .gltf (never the input)")
-      ->required();
+      ->required()
+      ->check(non_empty_path());
   cmd->add_option("--skin", options->skin, "Skeleton by skin name or index (default: 0)");
   cmd->add_option("--clip", options->clip, "Only this clip (default: all)");
   CLI::Option* fps = cmd->add_option("--fps", options->fps,
-                                      "Key rate, 1 to 1000 (default: each clip's own key rate)");
+                                     "Key rate, 1 to 1000 (default: each clip's own key rate)");
   cmd->callback([&run, options, fps] {
     options->fps_given = fps->count() > 0;
     run = [options] { return run_resample(*options); };

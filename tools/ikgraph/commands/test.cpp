@@ -1,20 +1,22 @@
-// `ikgraph test SPEC...`: graph tests — bake a graph over a clip and check expectations on the result.
+// `ikgraph test SPEC...`: graph tests — bake a graph, check expectations on the result.
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <limits>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
-#include <unistd.h>
 
 #include "cli.h"
 #include "graph_job.h"
 #include "ikg/graph/baker.h"
 #include "ikg/runtime/forward_kinematics.h"
+#include "ikg/runtime/json_limits.h"
 #include "ikg/runtime/sampling.h"
 #include "quality_report.h"
 
@@ -65,8 +67,21 @@ Result<fs::path> resolve_path(const std::string& spec, const std::string& field,
 
 // A JSON value as the user wrote it, cut short for messages.
 std::string shown(const json& v) {
-  const std::string text = v.dump();
-  return text.size() <= 40 ? text : text.substr(0, 37) + "...";
+  return shortened(v.dump());
+}
+
+// A spec or a snapshot, parsed: "<file>: cannot read <what>" (a folder opens as a stream and
+// throws on its first read), too deep, or not JSON.
+Result<json> read_json_file(const fs::path& file, const std::string& what) {
+  std::error_code ec;
+  std::ifstream in(file, std::ios::binary);
+  if (!in || !fs::is_regular_file(file, ec)) return Error{file.string() + ": cannot read " + what};
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (auto why = json_depth_problem(text.view())) return Error{file.string() + ": " + *why};
+  json body = json::parse(text.view(), nullptr, false);
+  if (body.is_discarded()) return Error{file.string() + ": not valid JSON"};
+  return body;
 }
 
 // A spec's number that becomes a float: 1e39 is a finite double but would be an infinite float,
@@ -204,7 +219,8 @@ Result<std::vector<ReportFoot>> spec_feet(const std::string& name, const json& s
               (r.contains("toe") ? ":" + r["toe"].get<std::string>() : "");
     }
   } else {
-    return Error{name + ": feet: expected \"ANKLE:TOE,...\" or [{\"bone\": ankle, \"toe\": toe}, ...]"};
+    return Error{name +
+                 ": feet: expected \"ANKLE:TOE,...\" or [{\"bone\": ankle, \"toe\": toe}, ...]"};
   }
   return parse_feet(text, skeleton, name + ": feet");
 }
@@ -291,7 +307,8 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
              std::span(baked.clip.frames).subspan(f * joints, joints));
   }
 
-  std::optional<MeasuredBake> measured;  // the motion-quality metrics, on the first metric expectation
+  // The motion-quality metrics, measured on the first metric expectation.
+  std::optional<MeasuredBake> measured;
   for (std::size_t e = 0; e < s["expect"].size(); ++e) {
     const json& x = s["expect"][e];
     const std::string where = name + ": expect[" + std::to_string(e) + "]";
@@ -303,7 +320,8 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
     if (x.contains("bone")) {
       const std::string bone = x.value("bone", "");
       const int joint = skeleton.find(bone);
-      if (joint < 0) return fail(Error{where + ".bone: \"" + bone + "\" not in the skeleton"}), false;
+      if (joint < 0)
+        return fail(Error{where + ".bone: " + shown(json(bone)) + " not in the skeleton"}), false;
       // Which frames: "frame", "time", or "frames" ("all", [f, ...] or {"from": a, "to": b}).
       std::vector<std::size_t> picked;
       std::string frames_text;
@@ -315,17 +333,18 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
         } else if (sel.is_array() && !sel.empty()) {
           for (const json& f : sel) {
             if (!f.is_number_unsigned())
-              return fail(Error{where + ".frames: " + f.dump() + " is not a frame number"}), false;
+              return fail(Error{where + ".frames: " + shown(f) + " is not a frame number"}), false;
             picked.push_back(f.get<std::size_t>());
           }
           frames_text = std::to_string(picked.size()) + " frames";
         } else if (sel.is_object() && sel.contains("from") && sel.contains("to")) {
           for (const char* end : {"from", "to"})
             if (!sel[end].is_number_unsigned())
-              return fail(Error{where + ".frames." + end + ": " + sel[end].dump() +
+              return fail(Error{where + ".frames." + end + ": " + shown(sel[end]) +
                                 " is not a frame number"}),
                      false;
-          const std::size_t from = sel["from"].get<std::size_t>(), to = sel["to"].get<std::size_t>();
+          const std::size_t from = sel["from"].get<std::size_t>(),
+                            to = sel["to"].get<std::size_t>();
           if (to < from) return fail(Error{where + ".frames: \"to\" before \"from\""}), false;
           // Checked before the range is listed: {"to": 1e12} must not list 1e12 frames first.
           if (to >= frames)
@@ -335,14 +354,15 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
           for (std::size_t f = from; f <= to; ++f) picked.push_back(f);
           frames_text = "frames " + std::to_string(from) + ".." + std::to_string(to);
         } else {
-          return fail(Error{where + ".frames: expected \"all\", [f, ...] or {\"from\": a, \"to\": b}"}),
+          return fail(Error{where +
+                            ".frames: expected \"all\", [f, ...] or {\"from\": a, \"to\": b}"}),
                  false;
         }
       } else {
         std::size_t f = 0;
         if (x.contains("frame")) {
           if (!x["frame"].is_number_unsigned())
-            return fail(Error{where + ".frame: " + x["frame"].dump() + " is not a frame number"}),
+            return fail(Error{where + ".frame: " + shown(x["frame"]) + " is not a frame number"}),
                    false;
           f = x["frame"].get<std::size_t>();
         } else if (x.contains("time")) {
@@ -352,8 +372,9 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
           const double t = x["time"].get<double>();
           // "The first frame at or after": none after the last frame, as with "frame".
           if (t > baked.clip.times[frames - 1] + 1e-6)
-            return fail(Error{where + ".time: " + shown(x["time"]) + " s is after the last frame (" +
-                              fmt(baked.clip.times[frames - 1]) + " s)"}),
+            return fail(Error{where + ".time: " + shown(x["time"]) +
+                              " s is after the last frame (" + fmt(baked.clip.times[frames - 1]) +
+                              " s)"}),
                    false;
           while (f + 1 < frames && baked.clip.times[f] + 1e-6 < t) ++f;
         }
@@ -402,9 +423,8 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
       const bool step_from_source = x.contains("max_step_from_source");
       if (x.contains("max_step") && step_from_source)
         return fail(Error{where + ": give max_step or max_step_from_source, not both"}), false;
-      auto max_step_read = step_from_source
-                               ? read_distance(x, "max_step_from_source", -1.0, where)
-                               : read_distance(x, "max_step", -1.0, where);
+      auto max_step_read = step_from_source ? read_distance(x, "max_step_from_source", -1.0, where)
+                                            : read_distance(x, "max_step", -1.0, where);
       if (!max_step_read) return fail(max_step_read.error()), false;
       const double max_step = *max_step_read;  // -1: no continuity check
       const bool checks_position = fixed.has_value() || follow_joint >= 0;
@@ -451,18 +471,21 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
       }
       std::string what = where + " " + bone + " at " + frames_text;
       if (follow_joint >= 0)
-        what += " follows source " + skeleton.names[follow_joint] + " + [" + fmt(follow_offset.x()) +
-                ", " + fmt(follow_offset.y()) + ", " + fmt(follow_offset.z()) + "]";
+        what += " follows source " + skeleton.names[follow_joint] + " + [" +
+                fmt(follow_offset.x()) + ", " + fmt(follow_offset.y()) + ", " +
+                fmt(follow_offset.z()) + "]";
       if (!std::isfinite(worst)) {
         what += ": not finite at frame " + std::to_string(worst_frame);
       } else {
         if (checks_position)
-          what += ": off by " + fmt(worst) + " m" +
-                  (picked.size() > 1 ? " at worst (frame " + std::to_string(worst_frame) + ")" : "") +
-                  " (tolerance " + fmt(tolerance) + ")";
+          what +=
+              ": off by " + fmt(worst) + " m" +
+              (picked.size() > 1 ? " at worst (frame " + std::to_string(worst_frame) + ")" : "") +
+              " (tolerance " + fmt(tolerance) + ")";
         if (max_step >= 0.0)
           what += std::string(checks_position ? ";" : ":") +
-                  (step_from_source ? " largest step of its offset from the source " : " largest step ") +
+                  (step_from_source ? " largest step of its offset from the source "
+                                    : " largest step ") +
                   fmt(worst_step) + " m (frame " + std::to_string(worst_step_frame) + ", " +
                   (step_from_source ? "max_step_from_source " : "max_step ") + fmt(max_step) + ")";
       }
@@ -490,11 +513,9 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
         // Any other file it would replace must be a snapshot already: the path may name a
         // buffer of the input (SimpleSkin.gltf's skinAnimation.bin), or anything else.
         if (fs::exists(*path, same_ec)) {
-          std::ifstream old_file(*path);
-          const json old = fs::is_regular_file(*path, same_ec)
-                               ? json::parse(old_file, nullptr, false)
-                               : json();
-          if (!old.is_object() || !old.contains("ikgraph_snapshot") || old["ikgraph_snapshot"] != 1)
+          const auto old = read_json_file(*path, "the snapshot");
+          if (!old || !old->is_object() || !old->contains("ikgraph_snapshot") ||
+              (*old)["ikgraph_snapshot"] != 1)
             return fail(Error{where + ".snapshot: " + path->string() +
                               " exists and is not a snapshot file; not overwritten"}),
                    false;
@@ -509,12 +530,9 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
       if (!fs::exists(*path, ec))
         return fail(Error{path->string() + ": missing snapshot (run with --update-snapshots)"}),
                false;
-      std::ifstream in(*path);
-      // A folder opens as a stream and throws on its first read.
-      if (!in || !fs::is_regular_file(*path, ec))
-        return fail(Error{path->string() + ": cannot read the snapshot"}), false;
-      json stored = json::parse(in, nullptr, false);
-      if (stored.is_discarded()) return fail(Error{path->string() + ": not valid JSON"}), false;
+      auto read = read_json_file(*path, "the snapshot");
+      if (!read) return fail(read.error()), false;
+      json stored = std::move(*read);
       if (Status shape = check_snapshot(stored, path->string()); !shape)
         return fail(shape.error()), false;
       double worst = 0.0;
@@ -522,15 +540,18 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
       for (std::size_t f = 0; shape_ok && f < frames; ++f)
         for (int j = 0; j < joints; ++j)
           for (int k = 0; k < 10; ++k) {
-            double d = std::abs(stored["frames"][f][j][k].get<double>() - now["frames"][f][j][k].get<double>());
+            double d = std::abs(stored["frames"][f][j][k].get<double>() -
+                                now["frames"][f][j][k].get<double>());
             if (k >= 3 && k < 7)  // quaternions up to sign
-              d = std::min(d, std::abs(stored["frames"][f][j][k].get<double>() + now["frames"][f][j][k].get<double>()));
+              d = std::min(d, std::abs(stored["frames"][f][j][k].get<double>() +
+                                       now["frames"][f][j][k].get<double>()));
             worst = std::max(worst, d);
           }
       report(tally, shape_ok && worst <= tolerance,
              where + " snapshot " + path->filename().string() +
-                 (shape_ok ? ": largest difference " + fmt(worst) + " (tolerance " + fmt(tolerance) + ")"
-                           : ": frames or joints differ"));
+                 (shape_ok
+                      ? ": largest difference " + fmt(worst) + " (tolerance " + fmt(tolerance) + ")"
+                      : ": frames or joints differ"));
     } else if (x.value("equals_source", false)) {
       // The baked clip against the source sampled at the same frames: every joint's local TRS, or
       // only the joints in "bones", or all but those in "except" (the joints a graph leaves alone).
@@ -539,7 +560,8 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
       for (const char* key : {"bones", "except"}) {
         if (!x.contains(key)) continue;
         if (!x[key].is_array() || x[key].empty())
-          return fail(Error{where + "." + key + ": expected a non-empty array of bone names"}), false;
+          return fail(Error{where + "." + key + ": expected a non-empty array of bone names"}),
+                 false;
         if (x.contains("bones") && x.contains("except"))
           return fail(Error{where + ": give bones or except, not both"}), false;
         const bool only = std::string(key) == "bones";
@@ -547,7 +569,7 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
         for (const json& b : x[key]) {
           const int j = b.is_string() ? skeleton.find(b.get<std::string>()) : -1;
           if (j < 0)
-            return fail(Error{where + "." + key + ": " + b.dump() + " not in the skeleton"}), false;
+            return fail(Error{where + "." + key + ": " + shown(b) + " not in the skeleton"}), false;
           compared[j] = only ? 1 : 0;
         }
         which = only ? " (" + std::to_string(x[key].size()) + " bones)"
@@ -585,8 +607,10 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
       const std::optional<double> value = metric_value(measured->report.baked, metric);
       if (!value) {
         std::string names;
-        for (const MetricInfo& m : metric_list()) names += (names.empty() ? "" : ", ") + std::string(m.name);
-        return fail(Error{where + ".metric: \"" + metric + "\" is not a metric (" + names + ")"}), false;
+        for (const MetricInfo& m : metric_list())
+          names += (names.empty() ? "" : ", ") + std::string(m.name);
+        return fail(Error{where + ".metric: \"" + metric + "\" is not a metric (" + names + ")"}),
+               false;
       }
       const double source = *metric_value(measured->report.source, metric);
       bool any = false;
@@ -597,21 +621,24 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
         any = true;
         const double limit = x[bound].get<double>();
         const std::string b = bound;
-        std::string what = where + " " + metric + " " + fmt(*value) + " (source " + fmt(source) + ")";
+        std::string what =
+            where + " " + metric + " " + fmt(*value) + " (source " + fmt(source) + ")";
         bool pass = false;
         if (b == "max" || b == "min") {
           pass = b == "max" ? *value <= limit : *value >= limit;
           what += "; " + b + " " + fmt(limit);
         } else if (b == "max_ratio_to_source") {
           // A zero source allows only zero: any other value is infinitely many times larger.
-          const double ratio = source != 0.0 ? *value / source
-                               : (*value == 0.0 ? 1.0 : std::numeric_limits<double>::infinity());
+          const double ratio =
+              source != 0.0 ? *value / source
+                            : (*value == 0.0 ? 1.0 : std::numeric_limits<double>::infinity());
           pass = ratio <= limit;
           what += ": " + fmt(ratio) + " x the source; max_ratio_to_source " + fmt(limit);
         } else {
           // Nothing to reduce when the source is zero: a zero result passes.
-          const double reduction = source != 0.0 ? 1.0 - *value / source
-                                   : (*value == 0.0 ? 1.0 : -std::numeric_limits<double>::infinity());
+          const double reduction =
+              source != 0.0 ? 1.0 - *value / source
+                            : (*value == 0.0 ? 1.0 : -std::numeric_limits<double>::infinity());
           pass = reduction >= limit;
           what += ": reduced by " + fmt(100.0 * reduction) + "%; reduction_at_least " +
                   fmt(100.0 * limit) + "%";
@@ -623,7 +650,9 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
                                   "reduction_at_least"}),
                false;
     } else {
-      return fail(Error{where + ": unknown expectation (bone, snapshot, equals_source or metric; see docs/graph-tests.md)"}), false;
+      return fail(Error{where + ": unknown expectation (bone, snapshot, equals_source or metric; "
+                                "see docs/graph-tests.md)"}),
+             false;
     }
   }
   return true;
@@ -634,28 +663,17 @@ int run_test(const TestOptions& o) {
   bool bad_input = false;
   for (const std::string& file : o.specs) {
     std::string at = file;
-    std::error_code ec;
-    std::ifstream in(file);
-    if (!in || !fs::is_regular_file(file, ec)) {
-      fail(Error{file + ": cannot read the test spec"});
-      bad_input = true;
-      continue;
-    }
-    json body = json::parse(in, nullptr, false);
-    if (body.is_discarded()) {
-      fail(Error{file + ": not valid JSON"});
+    auto body = read_json_file(file, "the test spec");
+    if (!body) {
+      fail(body.error());
       bad_input = true;
       continue;
     }
     try {
-      bad_input |= !run_spec(Spec{file, std::move(body)}, o, tally, at);
+      bad_input |= !run_spec(Spec{file, std::move(*body)}, o, tally, at);
     } catch (const json::exception& e) {
       // A field of the wrong JSON type: one line naming the spec and the element being read.
-      std::string why = e.what();
-      if (const auto close = why.find("] ");
-          why.rfind("[json.exception.", 0) == 0 && close != std::string::npos)
-        why = why.substr(close + 2);
-      fail(Error{at + ": a field of the wrong type (" + why + ")"});
+      fail(Error{at + ": a field of the wrong type (" + json_error_text(e.what()) + ")"});
       bad_input = true;
     }
   }
@@ -670,7 +688,8 @@ void add_test_command(CLI::App& app, Run& run) {
   auto o = std::make_shared<TestOptions>();
   CLI::App* cmd = app.add_subcommand("test", "Run graph tests: bake, then check expectations");
   cmd->add_option("specs", o->specs, "Test spec files (.json); see docs/graph-tests.md")
-      ->required();
+      ->required()
+      ->check(non_empty_path());
   cmd->add_flag("--update-snapshots", o->update_snapshots, "Rewrite snapshot files from this run");
   cmd->callback([&run, o] { run = [o] { return run_test(*o); }; });
 }
