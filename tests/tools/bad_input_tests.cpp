@@ -495,7 +495,9 @@ TEST_CASE("a heightfield whose header claims 2 GB is refused at once, naming the
   const auto r =
       run_ikgraph("bake " + quoted(dir / "g.json") + " --input " +
                   quoted(ikg::test::sample_character()) + " --output " + quoted(dir / "out.glb"));
-  CHECK(std::chrono::steady_clock::now() - start < std::chrono::seconds(1));
+  // The whole process, which loads the walker and the IK plugin first: 0.1 s in a release build,
+  // about 1.3 s under ASan on a busy machine.
+  CHECK(std::chrono::steady_clock::now() - start < std::chrono::seconds(4));
   check_rejected(r, "ground.exr: ikg.heightfield.scale: a float attribute of 2147483632 bytes");
   CHECK(ikg::test::read_file(dir / "ground.exr") == bytes);
   CHECK_FALSE(fs::exists(dir / "out.glb"));
