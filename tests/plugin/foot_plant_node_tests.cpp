@@ -393,7 +393,8 @@ TEST_CASE(
   const BakeResult src = source_bake();
   // The source's own landing of the right foot: its detected contact's first frame.
   const CompiledGraphPtr detected = test::compile_ok(graph_text("", ""), s, w.clips, ik_registry());
-  const auto& source_contact = trace(bake_graph(detected), detected, "contact_2").values;
+  const BakeResult detected_bake = bake_graph(detected);
+  const auto& source_contact = trace(detected_bake, detected, "contact_2").values;
   int landing = 1;
   while (landing < static_cast<int>(source_contact.size()) &&
          !(source_contact[landing] != 0.0f && source_contact[landing - 1] == 0.0f))
