@@ -7,6 +7,15 @@
 // kept), not on tinygltf's writer, so that properties tinygltf does not model survive untouched.
 #include "ikg/runtime/gltf.h"
 
+// tinygltf's code is compiled here, the second way its Debian README gives, instead of linked from
+// libtinygltf.so: one library (and libstb with it) fewer for the loader to map and relocate at
+// every ikgraph start. Images are kept as bytes (keep_image_bytes), never decoded or encoded, so
+// stb is not needed. nlohmann comes first: tinygltf would include it with hidden visibility,
+// unlike every other file that uses it.
+#include <nlohmann/json.hpp>
+#define TINYGLTF_IMPLEMENTATION
+#define TINYGLTF_NO_STB_IMAGE
+#define TINYGLTF_NO_STB_IMAGE_WRITE
 #include <tiny_gltf.h>
 
 #include <algorithm>
