@@ -14,8 +14,12 @@ using ikg::test::run_ikgraph;
 
 namespace {
 
+// Appended piecewise: GCC 12 warns (-Wrestrict, a false positive) on "'" + string.
 std::string sh_quoted(const fs::path& p) {
-  return "'" + p.string() + "'";
+  std::string quoted(1, '\'');
+  quoted.append(p.string());
+  quoted.push_back('\'');
+  return quoted;
 }
 
 int line_count(const std::string& s) {
@@ -203,4 +207,34 @@ TEST_CASE("bake --output-dir with --report, --html or --exr fails with one line 
   }
   CHECK(file_count(dir / "out") == 0);
   CHECK(read_file(dir / "a" / "walk.glb") == read_file(walker));
+}
+
+TEST_CASE("a side file that names the output by another path is refused: links, '.' and '..'",
+          "[tools][cli][bake]") {
+  ikg::test::TempDir dir;
+  const fs::path walker = ikg::test::sample_character();
+  fs::create_directories(dir / "out" / "sub");
+  fs::create_directory_symlink(dir / "out", dir / "link");  // a folder reached two ways
+  const fs::path output = dir / "out" / "walk.glb";
+  fs::copy_file(walker, output);  // the output exists: a link to it resolves to it
+  fs::create_symlink(output, dir / "out" / "alias.glb");
+  fs::create_symlink("walk.glb", dir / "out" / "relative.glb");  // relative to its own folder
+  const std::string bake = "bake " + sh_quoted(follow_graph) + " --input " + sh_quoted(walker) +
+                           " --output " + sh_quoted(output);
+  for (const fs::path& same :
+       {dir / "link" / "walk.glb", dir / "out" / "alias.glb", dir / "out" / "relative.glb",
+        dir / "out" / "sub" / ".." / "walk.glb", dir / "out" / "." / "walk.glb",
+        dir / "link" / "sub" / ".." / "alias.glb"})
+    for (const char* option : {"--report", "--html"}) {
+      CAPTURE(same, option);
+      const auto r = run_ikgraph(bake + " " + option + " " + sh_quoted(same));
+      CHECK(r.exit_code == 2);
+      CHECK(line_count(r.err) == 1);
+      CHECK(r.err.find(" would overwrite another file of this bake") != std::string::npos);
+    }
+  CHECK(read_file(output) == read_file(walker));  // never written
+  // A different file in the linked folder is not the output.
+  const auto r = run_ikgraph(bake + " --report " + sh_quoted(dir / "link" / "q.json"));
+  CHECK(r.exit_code == 0);
+  CHECK(fs::exists(dir / "out" / "q.json"));
 }

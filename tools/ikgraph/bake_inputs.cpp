@@ -292,8 +292,7 @@ void bake_clip(Pipeline& p, std::size_t i, std::size_t k) {
 
 // Takes `path` for input `i`; false when another input of this bake already took it.
 bool claim(Pipeline& p, std::size_t i, const fs::path& path) {
-  std::error_code ec;
-  const auto key = fs::weakly_canonical(path, ec);
+  const auto key = file_key(path);
   std::lock_guard lock(p.claims_mutex);
   const auto [it, inserted] = p.claims.emplace(key, i);
   return inserted || it->second == i;

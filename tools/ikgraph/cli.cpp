@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
+#include <mutex>
 
 #include "ikg/runtime/atomic_file.h"
 
@@ -43,6 +45,22 @@ Status check_fps(const char* option, float fps) {
                 static_cast<double>(fps), static_cast<double>(min_fps),
                 static_cast<double>(max_fps));
   return Error{option + std::string(text)};
+}
+
+std::filesystem::path file_key(const std::filesystem::path& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path name = path.filename();
+  // A name that is itself a link, or that moves up or stays ("..", "."), needs the whole path.
+  if (name.empty() || name == "." || name == ".." || fs::is_symlink(fs::symlink_status(path, ec)))
+    return fs::weakly_canonical(path, ec);
+  static std::mutex mutex;
+  static std::map<fs::path, fs::path> folders;  // as given -> resolved
+  const fs::path folder = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  std::lock_guard lock(mutex);
+  auto it = folders.find(folder);
+  if (it == folders.end()) it = folders.emplace(folder, fs::weakly_canonical(folder, ec)).first;
+  return it->second / name;
 }
 
 Status write_file_atomically(const std::filesystem::path& path, std::string_view bytes,

@@ -63,6 +63,12 @@ Status check_fps(const char* option, float fps);
 Status write_file_atomically(const std::filesystem::path& path, std::string_view bytes,
                              std::string_view what);
 
+// What tells whether two paths name one file, as std::filesystem::weakly_canonical gives it
+// (symbolic links, "." and ".." resolved), with each folder resolved once per process: a bake of
+// many inputs into one folder resolved the whole path of every file, several times each, a
+// readlink per component (0.8 ms of a 16-input bake before its first load). Thread-safe.
+std::filesystem::path file_key(const std::filesystem::path& path);
+
 // Parses "0,0.5,1" into times; rejects empty items and non-finite values.
 Result<std::vector<float>> parse_times(const std::string& text);
 

@@ -53,7 +53,7 @@ Result<std::vector<std::string>> plan_outputs(const BakeCommandOptions& o) {
       return Error{output + ": the output would overwrite the input"};
     if (std::filesystem::equivalent(o.graph, output, ec))
       return Error{output + ": the output would overwrite the graph file"};
-    const auto key = std::filesystem::weakly_canonical(output, ec);
+    const auto key = file_key(output);
     if (const auto it = seen.find(key); it != seen.end())
       return Error{output + ": inputs " + it->second + " and " + input +
                    " would both be baked to this file"};
@@ -95,11 +95,10 @@ int check_report_paths(std::span<const BakeCommandOptions> per_input) {
   std::error_code ec;
   std::map<std::filesystem::path, std::string> claimed;  // planned file -> what writes it
   for (const BakeCommandOptions& o : per_input) {
-    claimed.emplace(std::filesystem::weakly_canonical(o.output, ec), "--output");
+    claimed.emplace(file_key(o.output), "--output");
     // A .gltf output brings its buffer, STEM.bin beside it (write_gltf): a side file of that name
     // would replace the buffer, leaving a .gltf that no longer loads.
-    if (const auto bin = gltf_buffer_path(o.output))
-      claimed.emplace(std::filesystem::weakly_canonical(*bin, ec), "--output");
+    if (const auto bin = gltf_buffer_path(o.output)) claimed.emplace(file_key(*bin), "--output");
   }
   for (const BakeCommandOptions& o : per_input)
     for (const auto& [option, path] : {std::pair{"--report", &o.report},
@@ -114,7 +113,7 @@ int check_report_paths(std::span<const BakeCommandOptions> per_input) {
         clash = clash || std::filesystem::equivalent(input, p, ec);
       // An --exr given for one input is checked against the other files when the clips' names are
       // known (exr_paths); with --all-clips its base name is never written itself.
-      const auto key = std::filesystem::weakly_canonical(p, ec);
+      const auto key = file_key(p);
       if (!(option == std::string("--exr") && o.all_clips))
         clash = clash || !claimed.emplace(key, option).second;
       if (clash)
