@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-packages=(cmake ninja-build g++ pkg-config libeigen3-dev libtinygltf-dev nlohmann-json3-dev libstb-dev
+packages=(cmake ninja-build g++ pkg-config libeigen3-dev libtinygltf-dev nlohmann-json3-dev
           catch2 libcli11-dev libbenchmark-dev libopenexr-dev)
 missing=()
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
