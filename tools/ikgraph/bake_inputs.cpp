@@ -139,7 +139,8 @@ void bake_clip(Pipeline& p, std::size_t i, std::size_t k);
 void write(Pipeline& p, std::size_t i);
 
 // Loads the input, picks its clips and checks everything that needs its contents (the frame
-// budget, --feet, the texture paths and the files its graph reads); then queues its clips.
+// budget, --feet, the texture paths and the files its graph reads); then queues its other clips and
+// bakes the first itself.
 void prepare(Pipeline& p, std::size_t i) {
   InputBake& in = p.inputs[i];
   const BakeCommandOptions& o = *in.o;
@@ -216,12 +217,16 @@ void prepare(Pipeline& p, std::size_t i) {
   p.clips += in.clips.size();
   p.frames += frames;
   in.clips_left = in.clips.size();
-  for (std::size_t k = 0; k < in.clips.size(); ++k)
+  for (std::size_t k = 1; k < in.clips.size(); ++k)
     p.queue.push(i, [&p, i, k] { bake_clip(p, i, k); });
+  // On the thread that loaded the input, so that an input of one clip never changes threads: its
+  // memory is freed into the arena it came from, and the next input on this thread reuses it
+  // (handed across threads, a 16-input bake took 7% more CPU time and 11% more page faults).
+  bake_clip(p, i, 0);
 }
 
 // Compiles (for a clip other than the first), bakes, reduces and measures one clip, and words its
-// lines and report entry; the input's last clip queues the input's writing.
+// lines and report entry; the input's last clip writes the input, on the thread that baked it.
 void bake_clip(Pipeline& p, std::size_t i, std::size_t k) {
   InputBake& in = p.inputs[i];
   const BakeCommandOptions& o = *in.o;
@@ -287,7 +292,7 @@ void bake_clip(Pipeline& p, std::size_t i, std::size_t k) {
   };
   if (Status s = body(); !s) c.error = s.error();
   ++p.clips_done;
-  if (--in.clips_left == 0) p.queue.push(i, [&p, i] { write(p, i); });
+  if (--in.clips_left == 0) write(p, i);
 }
 
 // Takes `path` for input `i`; false when another input of this bake already took it.
