@@ -1498,13 +1498,8 @@ Result<int> find_by_name(const GltfDocument& doc, const std::vector<std::string>
 // ---------------------------------------------------------------------------------------------
 // Export
 
-// The buffer a written file's binary data is assembled in: megabytes, first touched once.
+// An encoded clip's keys: megabytes, first touched once.
 using OutputBytes = LargeVector<unsigned char>;
-
-void append_aligned(OutputBytes* out, const unsigned char* data, std::size_t size) {
-  out->insert(out->end(), data, data + size);
-  while (out->size() % 4 != 0) out->push_back(0);
-}
 
 void append_floats(OutputBytes* out, const std::vector<float>& values) {
   if constexpr (std::endian::native == std::endian::little) {
@@ -1795,12 +1790,21 @@ void write(const GltfDocument& doc, std::span<const EncodedClip> clips, const fs
 
   Json json = source.json;
   // One buffer: every input buffer is concatenated, so the copy is self-contained wherever it
-  // is written (external .bin files and images of a .gltf input need not be next to it).
-  OutputBytes data;
+  // is written (external .bin files and images of a .gltf input need not be next to it). Its
+  // pieces are written from where they are, each padded to 4 bytes, not copied together first.
+  std::vector<std::string_view> parts;
+  std::size_t data_size = 0;
+  const auto append_part = [&](const void* bytes, std::size_t size) {
+    static constexpr char zeros[4] = {};
+    parts.emplace_back(static_cast<const char*>(bytes), size);
+    const std::size_t padding = (4 - size % 4) % 4;
+    if (padding != 0) parts.emplace_back(zeros, padding);
+    data_size += size + padding;
+  };
   std::vector<std::size_t> base;
   for (const Bytes& buffer : source.buffers) {
-    base.push_back(data.size());
-    append_aligned(&data, buffer.data(), buffer.size());
+    base.push_back(data_size);
+    append_part(buffer.data(), buffer.size());
   }
   if (json.contains("bufferViews")) {
     for (Json& view : json["bufferViews"]) {
@@ -1834,8 +1838,8 @@ void write(const GltfDocument& doc, std::span<const EncodedClip> clips, const fs
                     "cannot embed " + in_quotes(uri) + ": unknown image type");
       }
       Json view =
-          Json::object({{"buffer", 0}, {"byteOffset", data.size()}, {"byteLength", bytes.size()}});
-      append_aligned(&data, bytes.data(), bytes.size());
+          Json::object({{"buffer", 0}, {"byteOffset", data_size}, {"byteLength", bytes.size()}});
+      append_part(bytes.data(), bytes.size());
       views.push_back(std::move(view));
       image.erase("uri");
       image["bufferView"] = views.size() - 1;
@@ -1848,7 +1852,7 @@ void write(const GltfDocument& doc, std::span<const EncodedClip> clips, const fs
   const int view = static_cast<int>(views.size());
   // The clips' keys follow the source's buffers and images (each padded to 4 bytes, so the view is
   // aligned), in one view. They are written from each clip's own bytes, not copied into `data`.
-  const std::size_t view_start = data.size();
+  const std::size_t view_start = data_size;
   std::size_t baked_bytes = 0;
   std::set<int> replaced;
   std::set<int> animated_nodes;
@@ -1877,12 +1881,7 @@ void write(const GltfDocument& doc, std::span<const EncodedClip> clips, const fs
     views.push_back(
         Json::object({{"buffer", 0}, {"byteOffset", view_start}, {"byteLength", baked_bytes}}));
   }
-  const std::size_t data_size = view_start + baked_bytes;
-  const auto bytes = [](const auto& buffer) {
-    return std::string_view(reinterpret_cast<const char*>(buffer.data()), buffer.size());
-  };
-  std::vector<std::string_view> parts{bytes(data)};
-  for (const EncodedClip& clip : clips) parts.push_back(bytes(clip.bytes));
+  for (const EncodedClip& clip : clips) append_part(clip.bytes.data(), clip.bytes.size());
   // Erasing shifts the keys after the erased one: `views` and `animations` are not used after.
   const bool no_animations = animations.empty(), no_views = views.empty();
   if (no_animations) json.erase("animations");
@@ -1924,7 +1923,7 @@ void write(const GltfDocument& doc, std::span<const EncodedClip> clips, const fs
 
   if (binary) {
     while (text.size() % 4 != 0) text += ' ';
-    std::string head;
+    std::string head, bin_head;
     const std::size_t total = 12 + 8 + text.size() + (data_size == 0 ? 0 : 8 + data_size);
     if (total > std::numeric_limits<std::uint32_t>::max())
       report.fail("", "GLB would exceed 4 GiB");
@@ -1933,12 +1932,11 @@ void write(const GltfDocument& doc, std::span<const EncodedClip> clips, const fs
     put_u32(&head, static_cast<std::uint32_t>(total));
     put_u32(&head, static_cast<std::uint32_t>(text.size()));
     put_u32(&head, kChunkJson);
-    head += text;
     if (data_size > 0) {
-      put_u32(&head, static_cast<std::uint32_t>(data_size));
-      put_u32(&head, kChunkBin);
+      put_u32(&bin_head, static_cast<std::uint32_t>(data_size));
+      put_u32(&bin_head, kChunkBin);
     }
-    parts.insert(parts.begin(), head);
+    parts.insert(parts.begin(), {head, text, bin_head});
     if (Status written = write_file_atomically(output, parts); !written)
       throw Failure{written.error().message};
     return;
