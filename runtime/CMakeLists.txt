@@ -1,6 +1,7 @@
 # ikg::runtime: math, skeletons, clips, sampling, forward kinematics, glTF and EXR I/O.
 add_library(ikg_runtime STATIC
   src/atomic_file.cpp
+  src/batch_heap.cpp
   src/clip.cpp
   src/exr.cpp
   src/foot_contacts.cpp

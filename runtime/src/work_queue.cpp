@@ -26,6 +26,19 @@ std::size_t WorkQueue::finished() const {
 }
 
 void WorkQueue::work() {
+  if (thread_start_) {
+    try {
+      thread_start_();
+    } catch (...) {
+      {
+        std::lock_guard lock(mutex_);
+        if (!exception_) exception_ = std::current_exception();
+        stopped_ = true;
+      }
+      ready_.notify_all();
+      changed_.notify_one();
+    }
+  }
   std::unique_lock lock(mutex_);
   while (true) {
     // Done when nothing is queued and nothing running could still push.

@@ -1,15 +1,17 @@
-// WorkQueue: every task and every task it pushes runs once, lowest order first, on any thread count.
-#include "ikg/runtime/work_queue.h"
-
+// WorkQueue: every task and every task it pushes runs once, lowest order first, on any thread
+// count.
 #include <atomic>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <functional>
 #include <mutex>
 #include <random>
+#include <set>
 #include <stdexcept>
 #include <thread>
 #include <vector>
+
+#include "ikg/runtime/work_queue.h"
 
 using ikg::WorkQueue;
 
@@ -29,8 +31,10 @@ Forest random_forest(std::mt19937& rng, int size) {
   std::uniform_int_distribution<std::uint64_t> order(0, 20);
   for (int k = 0; k < size; ++k) {
     f.order[k] = order(rng);
-    if (k == 0 || rng() % 4 == 0) f.roots.push_back(k);
-    else f.children[std::uniform_int_distribution<int>(0, k - 1)(rng)].push_back(k);
+    if (k == 0 || rng() % 4 == 0)
+      f.roots.push_back(k);
+    else
+      f.children[std::uniform_int_distribution<int>(0, k - 1)(rng)].push_back(k);
   }
   return f;
 }
@@ -93,7 +97,8 @@ TEST_CASE("WorkQueue on one thread runs the lowest order first, ties in push ord
   }
 }
 
-TEST_CASE("WorkQueue calls on_wait on the calling thread, last after every task", "[runtime][work_queue]") {
+TEST_CASE("WorkQueue calls on_wait on the calling thread, last after every task",
+          "[runtime][work_queue]") {
   WorkQueue queue;
   std::atomic<int> done{0};
   for (int k = 0; k < 50; ++k)
@@ -128,8 +133,10 @@ TEST_CASE("WorkQueue rethrows a task's exception after the pool joins and drops 
         ++ran;
       });
     CHECK_THROWS_WITH(queue.run(threads), "boom");
-    if (threads == 1) CHECK(ran.load() == 0);
-    else CHECK(ran.load() < 1000);
+    if (threads == 1)
+      CHECK(ran.load() == 0);
+    else
+      CHECK(ran.load() < 1000);
     // The queue is empty and usable again.
     int after = 0;
     queue.push(0, [&] { ++after; });
@@ -144,4 +151,51 @@ TEST_CASE("WorkQueue with nothing queued returns at once", "[runtime][work_queue
   queue.run(4, [&] { ++calls; });
   CHECK(calls == 1);
   CHECK(queue.finished() == 0);
+}
+
+TEST_CASE("WorkQueue runs the thread-start hook once on every thread, before its first task",
+          "[runtime][work_queue]") {
+  for (int threads : {1, 3}) {
+    CAPTURE(threads);
+    WorkQueue queue;
+    std::mutex mutex;
+    std::set<std::thread::id> started;
+    int hooks = 0;
+    bool task_on_unstarted_thread = false;
+    queue.on_thread_start([&] {
+      std::lock_guard lock(mutex);
+      ++hooks;
+      started.insert(std::this_thread::get_id());
+    });
+    for (int k = 0; k < 200; ++k)
+      queue.push(k, [&] {
+        std::this_thread::sleep_for(std::chrono::microseconds(50));
+        std::lock_guard lock(mutex);
+        task_on_unstarted_thread |= started.count(std::this_thread::get_id()) == 0;
+      });
+    queue.run(threads);
+    CHECK(hooks == threads);
+    CHECK(started.size() == static_cast<std::size_t>(threads));
+    CHECK_FALSE(task_on_unstarted_thread);
+  }
+}
+
+TEST_CASE("WorkQueue stops when a thread-start hook throws, and rethrows it",
+          "[runtime][work_queue]") {
+  for (int threads : {1, 2}) {
+    CAPTURE(threads);
+    WorkQueue queue;
+    std::atomic<int> ran{0};
+    std::atomic<int> hooks{0};
+    queue.on_thread_start([&] {
+      if (hooks++ == 0) throw std::runtime_error("no setup");
+    });
+    for (int k = 0; k < 1000; ++k)
+      queue.push(k, [&] {
+        std::this_thread::sleep_for(std::chrono::microseconds(100));
+        ++ran;
+      });
+    CHECK_THROWS_WITH(queue.run(threads), "no setup");
+    CHECK(ran.load() < 1000);
+  }
 }

@@ -5,8 +5,12 @@
 namespace ikg::test {
 namespace fs = std::filesystem;
 
+// Appended piecewise: GCC 12 warns (-Wrestrict, a false positive) on "'" + string.
 std::string shell_quoted(const fs::path& p) {
-  return "'" + p.string() + "'";
+  std::string quoted(1, '\'');
+  quoted.append(p.string());
+  quoted.push_back('\'');
+  return quoted;
 }
 
 fs::path bake_file(const fs::path& graph, const fs::path& input, const fs::path& output,

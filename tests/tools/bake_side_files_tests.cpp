@@ -7,20 +7,14 @@
 #include <nlohmann/json.hpp>
 
 #include "support/test_support.h"
+#include "support/walker_inputs.h"
 
 namespace fs = std::filesystem;
 using ikg::test::read_file;
 using ikg::test::run_ikgraph;
+using ikg::test::shell_quoted;
 
 namespace {
-
-// Appended piecewise: GCC 12 warns (-Wrestrict, a false positive) on "'" + string.
-std::string sh_quoted(const fs::path& p) {
-  std::string quoted(1, '\'');
-  quoted.append(p.string());
-  quoted.push_back('\'');
-  return quoted;
-}
 
 int line_count(const std::string& s) {
   int n = 0;
@@ -59,8 +53,9 @@ fs::path walker_with_4_clips(const fs::path& dir) {
   fs::path current = ikg::test::sample_character();
   for (const char* suffix : {"_b", "_c"}) {
     const fs::path next = dir / (std::string("walker") + suffix + ".glb");
-    const auto r = run_ikgraph("bake " + sh_quoted(graph) + " --input " + sh_quoted(current) +
-                               " --output " + sh_quoted(next) + " --all-clips --suffix " + suffix);
+    const auto r =
+        run_ikgraph("bake " + shell_quoted(graph) + " --input " + shell_quoted(current) +
+                    " --output " + shell_quoted(next) + " --all-clips --suffix " + suffix);
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
     current = next;
@@ -98,10 +93,10 @@ TEST_CASE(
     CAPTURE(jobs);
     const fs::path out = dir / ("out" + std::to_string(jobs));
     fs::create_directories(out);
-    const auto r = run_ikgraph("bake " + sh_quoted(follow_graph) + " --input " +
-                               sh_quoted(dir / "in" / "left.glb") + " --input " +
-                               sh_quoted(dir / "in" / "right.glb") + " --output-dir " +
-                               sh_quoted(out) + " --all-clips --report q.json --html q.html " +
+    const auto r = run_ikgraph("bake " + shell_quoted(follow_graph) + " --input " +
+                               shell_quoted(dir / "in" / "left.glb") + " --input " +
+                               shell_quoted(dir / "in" / "right.glb") + " --output-dir " +
+                               shell_quoted(out) + " --all-clips --report q.json --html q.html " +
                                "--exr t.exr --jobs " + std::to_string(jobs));
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
@@ -137,9 +132,9 @@ TEST_CASE(
 
   // What a one-input bake with --output writes, but for the paths inside the report.
   const auto single = run_ikgraph(
-      "bake " + sh_quoted(follow_graph) + " --input " + sh_quoted(dir / "in" / "left.glb") +
-      " --output " + sh_quoted(dir / "single.glb") + " --all-clips --report " +
-      sh_quoted(dir / "single.json") + " --exr " + sh_quoted(dir / "single.exr"));
+      "bake " + shell_quoted(follow_graph) + " --input " + shell_quoted(dir / "in" / "left.glb") +
+      " --output " + shell_quoted(dir / "single.glb") + " --all-clips --report " +
+      shell_quoted(dir / "single.json") + " --exr " + shell_quoted(dir / "single.exr"));
   INFO(single.err);
   REQUIRE(single.exit_code == 0);
   CHECK(read_file(dir / "single.glb") == read_file(dir / "out1" / "left.glb"));
@@ -153,9 +148,9 @@ TEST_CASE(
 
   // One input in --output-dir is named the same way: adding a second input moves nothing.
   fs::create_directories(dir / "alone");
-  const auto alone = run_ikgraph("bake " + sh_quoted(follow_graph) + " --input " +
-                                 sh_quoted(dir / "in" / "left.glb") + " --output-dir " +
-                                 sh_quoted(dir / "alone") + " --report q.json --exr t.exr");
+  const auto alone = run_ikgraph("bake " + shell_quoted(follow_graph) + " --input " +
+                                 shell_quoted(dir / "in" / "left.glb") + " --output-dir " +
+                                 shell_quoted(dir / "alone") + " --report q.json --exr t.exr");
   REQUIRE(alone.exit_code == 0);
   CHECK(file_names(dir / "alone") ==
         std::vector<std::string>{"left.glb", "left.q.json", "left.t.exr"});
@@ -169,16 +164,16 @@ TEST_CASE("bake --output-dir with --report, --html or --exr fails with one line 
   fs::copy_file(walker, dir / "a" / "walk.glb");
   fs::copy_file(walker, dir / "a" / "other.glb");
   const auto bake = [&](const std::string& args) {
-    return run_ikgraph("bake " + sh_quoted(follow_graph) + " " + args);
+    return run_ikgraph("bake " + shell_quoted(follow_graph) + " " + args);
   };
-  const auto in = [&](const fs::path& p) { return " --input " + sh_quoted(p); };
+  const auto in = [&](const fs::path& p) { return " --input " + shell_quoted(p); };
   const std::string two = in(dir / "a" / "walk.glb") + in(dir / "a" / "other.glb") +
-                          " --output-dir " + sh_quoted(dir / "out");
+                          " --output-dir " + shell_quoted(dir / "out");
 
   SECTION("a path instead of a file name") {
     for (const char* option : {"--report", "--html", "--exr"}) {
       CAPTURE(option);
-      const auto r = bake(two + " " + option + " " + sh_quoted(dir / "b" / "q.json"));
+      const auto r = bake(two + " " + option + " " + shell_quoted(dir / "b" / "q.json"));
       CHECK(r.exit_code == 2);
       CHECK(line_count(r.err) == 1);
       CHECK(r.err.find(std::string(option) + ": ") == 0);
@@ -187,11 +182,11 @@ TEST_CASE("bake --output-dir with --report, --html or --exr fails with one line 
   }
   SECTION("two outputs whose reports would be one file") {
     // walk.glb and walk.gltf are different outputs, but both reports are out/walk.q.json.
-    const auto gltf = run_ikgraph("resample " + sh_quoted(walker) + " --output " +
-                                  sh_quoted(dir / "b" / "walk.gltf"));
+    const auto gltf = run_ikgraph("resample " + shell_quoted(walker) + " --output " +
+                                  shell_quoted(dir / "b" / "walk.gltf"));
     REQUIRE(gltf.exit_code == 0);
     const auto r = bake(in(dir / "a" / "walk.glb") + in(dir / "b" / "walk.gltf") +
-                        " --output-dir " + sh_quoted(dir / "out") + " --report q.json");
+                        " --output-dir " + shell_quoted(dir / "out") + " --report q.json");
     CHECK(r.exit_code == 2);
     CHECK(line_count(r.err) == 1);
     CHECK(r.err.find("walk.q.json would overwrite another file of this bake") != std::string::npos);
@@ -219,22 +214,22 @@ TEST_CASE("a side file that names the output by another path is refused: links, 
   fs::copy_file(walker, output);  // the output exists: a link to it resolves to it
   fs::create_symlink(output, dir / "out" / "alias.glb");
   fs::create_symlink("walk.glb", dir / "out" / "relative.glb");  // relative to its own folder
-  const std::string bake = "bake " + sh_quoted(follow_graph) + " --input " + sh_quoted(walker) +
-                           " --output " + sh_quoted(output);
+  const std::string bake = "bake " + shell_quoted(follow_graph) + " --input " +
+                           shell_quoted(walker) + " --output " + shell_quoted(output);
   for (const fs::path& same :
        {dir / "link" / "walk.glb", dir / "out" / "alias.glb", dir / "out" / "relative.glb",
         dir / "out" / "sub" / ".." / "walk.glb", dir / "out" / "." / "walk.glb",
         dir / "link" / "sub" / ".." / "alias.glb"})
     for (const char* option : {"--report", "--html"}) {
       CAPTURE(same, option);
-      const auto r = run_ikgraph(bake + " " + option + " " + sh_quoted(same));
+      const auto r = run_ikgraph(bake + " " + option + " " + shell_quoted(same));
       CHECK(r.exit_code == 2);
       CHECK(line_count(r.err) == 1);
       CHECK(r.err.find(" would overwrite another file of this bake") != std::string::npos);
     }
   CHECK(read_file(output) == read_file(walker));  // never written
   // A different file in the linked folder is not the output.
-  const auto r = run_ikgraph(bake + " --report " + sh_quoted(dir / "link" / "q.json"));
+  const auto r = run_ikgraph(bake + " --report " + shell_quoted(dir / "link" / "q.json"));
   CHECK(r.exit_code == 0);
   CHECK(fs::exists(dir / "out" / "q.json"));
 }

@@ -1,5 +1,11 @@
 // `ikgraph bake` on many clips and inputs: the same bytes for any --jobs, several inputs into
 // --output-dir, errors before anything is written, and a progress bar only on a terminal.
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 #include <cstdlib>
 #include <fstream>
@@ -11,11 +17,12 @@
 namespace fs = std::filesystem;
 using ikg::test::read_file;
 using ikg::test::run_ikgraph;
+using ikg::test::shell_quoted;
 using ikg::test::walker_with_8_clips;
 
-namespace {
+extern char** environ;
 
-std::string sh_quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+namespace {
 
 int line_count(const std::string& s) {
   int n = 0;
@@ -37,18 +44,19 @@ TEST_CASE("bake --all-clips writes the same bytes for any --jobs, and prints the
           "[tools][cli][bake][parallel]") {
   ikg::test::TempDir dir;
   const fs::path input = walker_with_8_clips(dir);
-  const auto info = nlohmann::json::parse(run_ikgraph("info " + sh_quoted(input) + " --json").out);
+  const auto info =
+      nlohmann::json::parse(run_ikgraph("info " + shell_quoted(input) + " --json").out);
   REQUIRE(info["clips"].size() == 8);
 
   // Two IK legs on targets that follow each clip's ankles: every clip goes through the solvers.
-  const std::string graph = std::string(IKG_SOURCE_DIR) +
-                            "/tests/graph_specs/graphs/walker_feet_follow_twobone.json";
+  const std::string graph =
+      std::string(IKG_SOURCE_DIR) + "/tests/graph_specs/graphs/walker_feet_follow_twobone.json";
   std::string first_bytes, first_out;
   for (const int jobs : {1, 2, 3, 8}) {
     CAPTURE(jobs);
     const fs::path out = dir / ("jobs" + std::to_string(jobs) + ".glb");
-    const auto r = run_ikgraph("bake " + sh_quoted(graph) + " --input " + sh_quoted(input) +
-                               " --output " + sh_quoted(out) + " --all-clips --jobs " +
+    const auto r = run_ikgraph("bake " + shell_quoted(graph) + " --input " + shell_quoted(input) +
+                               " --output " + shell_quoted(out) + " --all-clips --jobs " +
                                std::to_string(jobs));
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
@@ -67,7 +75,8 @@ TEST_CASE("bake --all-clips writes the same bytes for any --jobs, and prints the
       CHECK(out_lines == first_out);
     }
   }
-  const auto baked = nlohmann::json::parse(run_ikgraph("info " + sh_quoted(dir / "jobs2.glb") + " --json").out);
+  const auto baked =
+      nlohmann::json::parse(run_ikgraph("info " + shell_quoted(dir / "jobs2.glb") + " --json").out);
   CHECK(baked["clips"].size() == 16);
 }
 
@@ -81,9 +90,10 @@ TEST_CASE("bake with several inputs writes each into --output-dir, as one-input 
   fs::copy_file(walker, dir / "in" / "right.glb");
   const std::string graph = std::string(IKG_SOURCE_DIR) + "/samples/graphs/walker_legs_fixed.json";
 
-  const auto r = run_ikgraph("bake " + sh_quoted(graph) + " --input " + sh_quoted(dir / "in" / "left.glb") +
-                             " --input " + sh_quoted(dir / "in" / "right.glb") + " --output-dir " +
-                             sh_quoted(dir / "out") + " --jobs 2");
+  const auto r = run_ikgraph("bake " + shell_quoted(graph) + " --input " +
+                             shell_quoted(dir / "in" / "left.glb") + " --input " +
+                             shell_quoted(dir / "in" / "right.glb") + " --output-dir " +
+                             shell_quoted(dir / "out") + " --jobs 2");
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   CHECK(r.err.empty());
@@ -93,8 +103,9 @@ TEST_CASE("bake with several inputs writes each into --output-dir, as one-input 
   CHECK(line_count(r.out) == 2);
   CHECK(r.out.find("left.glb") < r.out.find("right.glb"));  // input order
 
-  const auto single = run_ikgraph("bake " + sh_quoted(graph) + " --input " + sh_quoted(walker) +
-                                  " --output " + sh_quoted(dir / "single.glb"));
+  const auto single =
+      run_ikgraph("bake " + shell_quoted(graph) + " --input " + shell_quoted(walker) +
+                  " --output " + shell_quoted(dir / "single.glb"));
   REQUIRE(single.exit_code == 0);
   CHECK(read_file(dir / "out" / "left.glb") == read_file(dir / "single.glb"));
   CHECK(read_file(dir / "out" / "right.glb") == read_file(dir / "single.glb"));
@@ -110,28 +121,28 @@ TEST_CASE("bake with several inputs fails with one line, exit 2, before writing 
   fs::copy_file(walker, dir / "b" / "walk.glb");
   fs::copy_file(walker, dir / "a" / "other.glb");
   const auto bake = [&](const std::string& args) {
-    return run_ikgraph("bake " + sh_quoted(identity) + " " + args);
+    return run_ikgraph("bake " + shell_quoted(identity) + " " + args);
   };
-  const auto in = [&](const fs::path& p) { return " --input " + sh_quoted(p); };
+  const auto in = [&](const fs::path& p) { return " --input " + shell_quoted(p); };
   const int files_before = file_count(dir.path());
 
   SECTION("two inputs with the same file name") {
     const auto r = bake(in(dir / "a" / "walk.glb") + in(dir / "b" / "walk.glb") + " --output-dir " +
-                        sh_quoted(dir / "out"));
+                        shell_quoted(dir / "out"));
     CHECK(r.exit_code == 2);
     CHECK(line_count(r.err) == 1);
     CHECK(r.err.find("would both be baked") != std::string::npos);
   }
   SECTION("an output that is an input") {
-    const auto r = bake(in(dir / "b" / "walk.glb") + in(dir / "a" / "other.glb") + " --output-dir " +
-                        sh_quoted(dir / "a"));
+    const auto r = bake(in(dir / "b" / "walk.glb") + in(dir / "a" / "other.glb") +
+                        " --output-dir " + shell_quoted(dir / "a"));
     CHECK(r.exit_code == 2);
     CHECK(line_count(r.err) == 1);
     CHECK(r.err.find("would overwrite the input") != std::string::npos);
   }
   SECTION("a missing input, after one that bakes") {
     const auto r = bake(in(dir / "a" / "walk.glb") + in(dir / "a" / "missing.glb") +
-                        " --output-dir " + sh_quoted(dir / "out") + " --all-clips");
+                        " --output-dir " + shell_quoted(dir / "out") + " --all-clips");
     CHECK(r.exit_code == 2);
     CHECK(line_count(r.err) == 1);
     CHECK(r.err.find("missing.glb") != std::string::npos);
@@ -139,13 +150,14 @@ TEST_CASE("bake with several inputs fails with one line, exit 2, before writing 
   }
   SECTION("several inputs and --output") {
     const auto r = bake(in(dir / "a" / "walk.glb") + in(dir / "a" / "other.glb") + " --output " +
-                        sh_quoted(dir / "out" / "x.glb"));
+                        shell_quoted(dir / "out" / "x.glb"));
     CHECK(r.exit_code == 2);
     CHECK(line_count(r.err) == 1);
     CHECK(r.err.find("--output-dir") != std::string::npos);
   }
   SECTION("an --output-dir that does not exist") {
-    const auto r = bake(in(dir / "a" / "walk.glb") + " --output-dir " + sh_quoted(dir / "nowhere"));
+    const auto r =
+        bake(in(dir / "a" / "walk.glb") + " --output-dir " + shell_quoted(dir / "nowhere"));
     CHECK(r.exit_code == 2);
     CHECK(line_count(r.err) == 1);
     CHECK(r.err.find("nowhere") != std::string::npos);
@@ -157,8 +169,8 @@ TEST_CASE("bake with several inputs fails with one line, exit 2, before writing 
     CHECK(line_count(r.err) == 1);
   }
   SECTION("a negative --jobs") {
-    const auto r = bake(in(dir / "a" / "walk.glb") + " --output " + sh_quoted(dir / "out" / "x.glb") +
-                        " --jobs -1");
+    const auto r = bake(in(dir / "a" / "walk.glb") + " --output " +
+                        shell_quoted(dir / "out" / "x.glb") + " --jobs -1");
     CHECK(r.exit_code == 2);
     CHECK(line_count(r.err) == 1);
     CHECK(r.err.find("--jobs") != std::string::npos);
@@ -172,11 +184,11 @@ TEST_CASE("bake draws a progress bar on a terminal and erases it", "[tools][cli]
   ikg::test::TempDir dir;
   const fs::path log = dir / "tty.txt";
   // script(1) gives the child a pseudo-terminal for stdin, stdout and stderr and logs all of it.
-  const std::string command = "'" + std::string(IKGRAPH_EXE) + "' bake " + sh_quoted(identity) +
-                              " --input " + sh_quoted(ikg::test::sample_character()) + " --output " +
-                              sh_quoted(dir / "o.glb");
-  const std::string script = "script -qec \"" + command + "\" /dev/null >" + sh_quoted(log) +
-                             " 2>&1 </dev/null";
+  const std::string command = "'" + std::string(IKGRAPH_EXE) + "' bake " + shell_quoted(identity) +
+                              " --input " + shell_quoted(ikg::test::sample_character()) +
+                              " --output " + shell_quoted(dir / "o.glb");
+  const std::string script =
+      "script -qec \"" + command + "\" /dev/null >" + shell_quoted(log) + " 2>&1 </dev/null";
   REQUIRE(std::system(script.c_str()) == 0);
   const std::string tty = read_file(log);
   INFO(tty);
@@ -195,7 +207,8 @@ TEST_CASE("bake with several failing inputs names the first in input order, for 
   ikg::test::TempDir dir;
   const fs::path walker = ikg::test::sample_character();
   for (const char* sub : {"in", "out"}) fs::create_directories(dir / sub);
-  for (const char* name : {"a.glb", "b.glb", "d.glb", "f.glb"}) fs::copy_file(walker, dir / "in" / name);
+  for (const char* name : {"a.glb", "b.glb", "d.glb", "f.glb"})
+    fs::copy_file(walker, dir / "in" / name);
   {
     std::ofstream bad(dir / "in" / "c.glb", std::ios::binary);
     bad << "not a glTF";
@@ -203,13 +216,13 @@ TEST_CASE("bake with several failing inputs names the first in input order, for 
   // Good inputs before, between and after two bad ones: c cannot be read, e does not exist.
   std::string inputs;
   for (const char* name : {"a.glb", "b.glb", "c.glb", "d.glb", "e.glb", "f.glb"})
-    inputs += " --input " + sh_quoted(dir / "in" / name);
+    inputs += " --input " + shell_quoted(dir / "in" / name);
   std::string first_error;
   for (int round = 0; round < 3; ++round)
     for (int jobs : {1, 2, 3}) {
       CAPTURE(round, jobs);
-      const auto r = run_ikgraph("bake " + sh_quoted(identity) + inputs + " --output-dir " +
-                                 sh_quoted(dir / "out") + " --jobs " + std::to_string(jobs));
+      const auto r = run_ikgraph("bake " + shell_quoted(identity) + inputs + " --output-dir " +
+                                 shell_quoted(dir / "out") + " --jobs " + std::to_string(jobs));
       CHECK(r.exit_code == 2);
       CHECK(line_count(r.err) == 1);
       CHECK(r.err.find("c.glb") != std::string::npos);
@@ -228,16 +241,15 @@ TEST_CASE("bake --all-clips --exr: two inputs whose textures would be one file f
   fs::copy_file(walker, dir / "a" / "walk.glb");
   // walk.glb and walk.gltf are different outputs, but both textures are out/walk.t_Walk.exr: only
   // known once the clips are loaded.
-  const auto gltf =
-      run_ikgraph("resample " + sh_quoted(walker) + " --output " + sh_quoted(dir / "b" / "walk.gltf"));
+  const auto gltf = run_ikgraph("resample " + shell_quoted(walker) + " --output " +
+                                shell_quoted(dir / "b" / "walk.gltf"));
   REQUIRE(gltf.exit_code == 0);
   for (int jobs : {1, 2}) {
     CAPTURE(jobs);
-    const auto r = run_ikgraph("bake " + sh_quoted(identity) + " --input " +
-                               sh_quoted(dir / "a" / "walk.glb") + " --input " +
-                               sh_quoted(dir / "b" / "walk.gltf") + " --output-dir " +
-                               sh_quoted(dir / "out") + " --all-clips --exr t.exr --jobs " +
-                               std::to_string(jobs));
+    const auto r = run_ikgraph(
+        "bake " + shell_quoted(identity) + " --input " + shell_quoted(dir / "a" / "walk.glb") +
+        " --input " + shell_quoted(dir / "b" / "walk.gltf") + " --output-dir " +
+        shell_quoted(dir / "out") + " --all-clips --exr t.exr --jobs " + std::to_string(jobs));
     CHECK(r.exit_code == 2);
     CHECK(line_count(r.err) == 1);
     CHECK(r.err.find("walk.t_Walk.exr: the animation texture would overwrite another file of this "
@@ -245,3 +257,43 @@ TEST_CASE("bake --all-clips --exr: two inputs whose textures would be one file f
     CHECK(file_count(dir / "out") == 0);
   }
 }
+
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+TEST_CASE("an --all-clips bake faults its memory in a huge page at a time",
+          "[tools][cli][bake][parallel]") {
+  std::ifstream thp("/sys/kernel/mm/transparent_hugepage/enabled");
+  std::string modes;
+  std::getline(thp, modes);
+  if (modes.empty() || modes.find("[never]") != std::string::npos) {
+    WARN("transparent huge pages are off here: page faults not checked");
+    return;
+  }
+  ikg::test::TempDir dir;
+  const fs::path input = walker_with_8_clips(dir);
+  const std::string graph = std::string(IKG_SOURCE_DIR) + "/samples/graphs/walker_foot_plant.json";
+  const std::string output = (dir / "all.glb").string();
+  for (const char* jobs : {"1", "2"}) {
+    CAPTURE(jobs);
+    std::vector<std::string> args = {IKGRAPH_EXE,    "bake",        graph,      "--input",
+                                     input.string(), "--all-clips", "--fps",    "1000",
+                                     "--jobs",       jobs,          "--output", output};
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+    pid_t pid = 0;
+    REQUIRE(posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ) == 0);
+    int status = 0;
+    rusage usage{};
+    REQUIRE(wait4(pid, &status, 0, &usage) == pid);
+    posix_spawn_file_actions_destroy(&actions);
+    REQUIRE(WIFEXITED(status));
+    REQUIRE(WEXITSTATUS(status) == 0);
+    // 8 clips of 1201 frames: 1,200 faults on 4 KiB pages, 300 with the threads' huge-page
+    // reserves (batch_heap.h), most of them the program's own start.
+    CHECK(usage.ru_minflt < 600);
+  }
+}
+#endif

@@ -17,6 +17,7 @@
 #include "html_report.h"
 #include "ikg/graph/bake_clips.h"
 #include "ikg/graph/baker.h"
+#include "ikg/runtime/batch_heap.h"
 #include "ikg/runtime/exr.h"
 #include "ikg/runtime/gltf.h"
 #include "ikg/runtime/work_queue.h"
@@ -112,6 +113,10 @@ struct InputBake {
   std::optional<Error> error;
   std::vector<fs::path> written;  // every file written, so that a failure removes them
 };
+
+// Per thread: more than an --all-clips bake of the 16-clip walker holds at once (its faults stop
+// falling at 16 MiB); a huge page counts in memory only once touched.
+constexpr std::size_t thread_heap_reserve = std::size_t{24} << 20;
 
 // What the tasks share: the outcome's rules, the claimed output files and the progress counters.
 struct Pipeline {
@@ -394,6 +399,9 @@ int bake_inputs(std::span<const BakeCommandOptions> inputs, int threads) {
   p.bake_options.fps = first.fps;
   p.bake_options.timing = !first.report.empty();
   p.bake_options.frames_done = &p.frames_done;
+  // Each thread's loads, bakes and writes then fault in 2 MiB at a time, not 4 KiB: an --all-clips
+  // bake of a 16-clip file took 2,000 page faults, 270 with this.
+  p.queue.on_thread_start([] { (void)reserve_thread_heap(thread_heap_reserve); });
   // The first task loads the plugins, while the other threads load the first inputs (prepare
   // waits for the plugins before it compiles). A plugin that fails is input 0's error.
   p.queue.push(0, [] { (void)node_registry(); });

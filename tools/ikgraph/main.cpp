@@ -4,8 +4,11 @@
 
 #include "cli.h"
 #include "graph_job.h"
+#include "ikg/runtime/batch_heap.h"
 
 int main(int argc, char** argv) {
+  // A batch process: see batch_heap.h (the threads of a bake reserve huge pages for their arenas).
+  ikg::configure_batch_heap();
   CLI::App app{"ikgraph: an animation graph with IK nodes, over glTF characters and clips"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "ikgraph 0.1.0");

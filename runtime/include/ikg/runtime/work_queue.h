@@ -7,6 +7,7 @@
 #include <exception>
 #include <functional>
 #include <mutex>
+#include <utility>
 #include <vector>
 
 namespace ikg {
@@ -30,6 +31,10 @@ class WorkQueue {
   // first exception is rethrown here after every thread has joined.
   void run(int threads, const std::function<void()>& on_wait = {}, double interval_seconds = 0.1);
 
+  // Runs `hook` on each thread that run() starts, before its first task: per-thread setup such as
+  // reserve_thread_heap. A hook that throws stops the queue like a task.
+  void on_thread_start(Task hook) { thread_start_ = std::move(hook); }
+
   // How many tasks have finished since construction (any thread).
   std::size_t finished() const;
 
@@ -52,6 +57,7 @@ class WorkQueue {
   bool stopped_ = false;
   bool watched_ = false;  // run() was given on_wait: wake it after every task
   std::exception_ptr exception_;
+  Task thread_start_;
 };
 
 }  // namespace ikg
