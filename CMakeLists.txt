@@ -21,7 +21,7 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TinyGLTF REQUIRED)
-find_package(OpenEXR 3 REQUIRED)  # Debian 12: 3.1; the target is OpenEXR::OpenEXR
+find_package(OpenEXR 3 REQUIRED)  # Debian 12: 3.1; ikg_runtime links OpenEXR::OpenEXRCore only
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 

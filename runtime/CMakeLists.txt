@@ -23,7 +23,7 @@ target_include_directories(ikg_runtime PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(ikg_runtime PUBLIC cxx_std_20)
-target_link_libraries(ikg_runtime PUBLIC Eigen3::Eigen PRIVATE TinyGLTF::TinyGLTF OpenEXR::OpenEXR)
+target_link_libraries(ikg_runtime PUBLIC Eigen3::Eigen PRIVATE TinyGLTF::TinyGLTF OpenEXR::OpenEXRCore)
 
 install(TARGETS ikg_runtime EXPORT ikgraphTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

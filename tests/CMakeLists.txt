@@ -38,6 +38,8 @@ function(ikg_add_test_suite layer)
 endfunction()
 
 ikg_add_test_suite(runtime)
+# ground_tests writes heightfields as other tools do (half, tiled) with OpenEXRCore itself.
+target_link_libraries(ikg_runtime_tests PRIVATE OpenEXR::OpenEXRCore)
 ikg_add_test_suite(tools ikgraph_report)
 ikg_add_test_suite(samples)
 # The samples tests run the character generator itself to check that its output is reproducible.

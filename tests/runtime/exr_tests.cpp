@@ -272,3 +272,48 @@ TEST_CASE("an EXR data window too large for its file is refused before OpenEXR s
   CHECK(with_max(0x7ffffffe, 0) ==
         (dir / "bad.exr").string() + ": dataWindow: 2147483647x1 texels is too large");
 }
+
+TEST_CASE("a truncated or corrupted EXR gives one line naming the file, never a crash",
+          "[runtime][exr]") {
+  // Every cut point of the header and the first chunks, then spaced through the pixels; then single
+  // bytes overwritten at random (fixed seed). Both readers, on a texture and on a heightfield.
+  const Walker w = walker();
+  ikg::test::TempDir dir;
+  ikg::Heightfield field;
+  field.width = 19;
+  field.height = 37;  // three ZIP chunks, the last one partial
+  for (int i = 0; i < field.width * field.height; ++i) field.heights.push_back(0.01f * (i % 97));
+  field.size = ikg::Vec2(1.8f, 3.6f);
+  REQUIRE(
+      ikg::write_animation_texture(dir / "texture.exr", w.doc.skeletons[0], w.clip, w.fps).ok());
+  REQUIRE(ikg::write_heightfield(dir / "field.exr", field).ok());
+  std::mt19937 rng(9127);
+  const fs::path bad = dir / "bad.exr";
+  const auto expect_one_line_or_ok = [&](const std::string& bytes, bool must_fail) {
+    ikg::test::write_file(bad, bytes);
+    const auto texture = ikg::read_animation_texture(bad);
+    const auto heights = ikg::read_heightfield(bad);
+    if (must_fail) {
+      CHECK_FALSE(texture.ok());
+      CHECK_FALSE(heights.ok());
+    }
+    if (!texture.ok()) CHECK(one_line_naming(texture.error().message, bad));
+    if (!heights.ok()) CHECK(one_line_naming(heights.error().message, bad));
+  };
+  for (const char* name : {"texture.exr", "field.exr"}) {
+    const std::string bytes = ikg::test::read_file(dir / name);
+    INFO(name << ", " << bytes.size() << " bytes");
+    for (std::size_t cut = 0; cut < bytes.size(); cut += cut < 2048 ? 1 : 97) {
+      INFO("cut at " << cut);
+      expect_one_line_or_ok(bytes.substr(0, cut), true);
+    }
+    for (int trial = 0; trial < 400; ++trial) {
+      std::string patched = bytes;
+      const std::size_t at = std::uniform_int_distribution<std::size_t>(0, bytes.size() - 1)(rng);
+      patched[at] = static_cast<char>(rng());
+      INFO("byte " << at << " set to "
+                   << static_cast<int>(static_cast<unsigned char>(patched[at])));
+      expect_one_line_or_ok(patched, false);
+    }
+  }
+}

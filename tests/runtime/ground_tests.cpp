@@ -1,7 +1,11 @@
 // Ground: plane and bilinear heightfield heights and normals, clamping, no NaN; heightfield EXR
 // round trips and one-line errors for bad files.
+#include <openexr.h>
+
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -58,6 +62,78 @@ void patch(const fs::path& path, const std::string& after, const std::string& fi
   ikg::test::write_file(path, bytes);
 }
 
+// A half's value from its bits, by the IEEE definition: an independent reference for the reader's
+// conversion.
+float half_value(std::uint16_t bits) {
+  const int exponent = (bits >> 10) & 31, mantissa = bits & 1023;
+  const float magnitude = exponent == 0
+                              ? std::ldexp(static_cast<float>(mantissa), -24)
+                              : std::ldexp(static_cast<float>(1024 + mantissa), exponent - 25);
+  return bits & 0x8000 ? -magnitude : magnitude;
+}
+
+// A heightfield as another tool may write it: HALF channels (texels[c] for names[c], row-major),
+// scanline or tiled (5 x 3 tiles, so that the edge tiles are partial), `compression`, and the
+// data window from `min`. Written with OpenEXRCore's C API directly.
+void write_half_image(const fs::path& path, const std::vector<std::string>& names,
+                      const std::vector<std::vector<std::uint16_t>>& texels, int width, int height,
+                      exr_attr_v2i_t min, bool tiled, exr_compression_t compression) {
+  exr_context_t ctx = nullptr;
+  exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+  REQUIRE(exr_start_write(&ctx, path.string().c_str(), EXR_WRITE_FILE_DIRECTLY, &init) == 0);
+  int part = 0;
+  REQUIRE(exr_add_part(ctx, nullptr, tiled ? EXR_STORAGE_TILED : EXR_STORAGE_SCANLINE, &part) == 0);
+  const exr_attr_box2i_t window{min, {min.x + width - 1, min.y + height - 1}};
+  const exr_attr_v2f_t centre{{{0.0f, 0.0f}}};
+  REQUIRE(exr_initialize_required_attr(ctx, part, &window, &window, 1.0f, &centre, 1.0f,
+                                       EXR_LINEORDER_INCREASING_Y, compression) == 0);
+  if (tiled)
+    REQUIRE(exr_set_tile_descriptor(ctx, part, 5, 3, EXR_TILE_ONE_LEVEL, EXR_TILE_ROUND_DOWN) == 0);
+  for (const std::string& name : names)
+    REQUIRE(exr_add_channel(ctx, part, name.c_str(), EXR_PIXEL_HALF, EXR_PERCEPTUALLY_LOGARITHMIC,
+                            1, 1) == 0);
+  REQUIRE(exr_write_header(ctx) == 0);
+  // Each chunk with its place from the data window's min (OpenEXR 3.1 gives a tile's indices as
+  // its start).
+  std::vector<std::pair<exr_chunk_info_t, exr_attr_v2i_t>> chunks;
+  if (tiled) {
+    for (int ty = 0; ty < (height + 2) / 3; ++ty)
+      for (int tx = 0; tx < (width + 4) / 5; ++tx) {
+        auto& [chunk, at] =
+            chunks.emplace_back(exr_chunk_info_t{}, exr_attr_v2i_t{{{5 * tx, 3 * ty}}});
+        REQUIRE(exr_write_tile_chunk_info(ctx, part, tx, ty, 0, 0, &chunk) == 0);
+      }
+  } else {
+    int32_t lines = 0;
+    REQUIRE(exr_get_scanlines_per_chunk(ctx, part, &lines) == 0);
+    for (int y = 0; y < height; y += lines) {
+      auto& [chunk, at] = chunks.emplace_back(exr_chunk_info_t{}, exr_attr_v2i_t{{{0, y}}});
+      REQUIRE(exr_write_scanline_chunk_info(ctx, part, min.y + y, &chunk) == 0);
+    }
+  }
+  exr_encode_pipeline_t encoder = EXR_ENCODE_PIPELINE_INITIALIZER;
+  for (std::size_t i = 0; i < chunks.size(); ++i) {
+    const auto& [chunk, at] = chunks[i];
+    REQUIRE((i == 0 ? exr_encoding_initialize(ctx, part, &chunk, &encoder)
+                    : exr_encoding_update(ctx, part, &chunk, &encoder)) == 0);
+    REQUIRE((at.x + chunk.width <= width && at.y + chunk.height <= height));
+    for (int c = 0; c < encoder.channel_count; ++c) {
+      exr_coding_channel_info_t& channel = encoder.channels[c];
+      const auto index =
+          std::find(names.begin(), names.end(), channel.channel_name) - names.begin();
+      channel.user_data_type = EXR_PIXEL_HALF;
+      channel.user_bytes_per_element = 2;
+      channel.user_pixel_stride = 2;
+      channel.user_line_stride = 2 * width;
+      channel.encode_from_ptr =
+          reinterpret_cast<const uint8_t*>(texels[index].data() + at.y * width + at.x);
+    }
+    if (i == 0) REQUIRE(exr_encoding_choose_default_routines(ctx, part, &encoder) == 0);
+    REQUIRE(exr_encoding_run(ctx, part, &encoder) == 0);
+  }
+  REQUIRE(exr_encoding_destroy(ctx, &encoder) == 0);
+  REQUIRE(exr_finish(&ctx) == 0);
+}
 }  // namespace
 
 TEST_CASE("a tilted plane holds the points with dot(n, p) = height", "[runtime][ground]") {
@@ -257,6 +333,57 @@ TEST_CASE("a heightfield EXR without placement attributes takes the documented d
   CHECK(read->scale == 1.0f);
   CHECK(read->offset == 0.0f);
   CHECK(read->heights == f.heights);
+}
+
+TEST_CASE("a heightfield EXR from another tool: half texels, tiles, an offset data window",
+          "[runtime][ground][exr]") {
+  // Half bits from a fixed seed (every finite value, subnormals too), each file read against the
+  // IEEE definition: texel (min.x, min.y) is texel (0, 0), and only the height channel is taken.
+  std::mt19937 rng(4409);
+  ikg::test::TempDir dir("ikg-ground");
+  const auto random_half = [&] {
+    std::uint16_t bits = 0;
+    do bits = static_cast<std::uint16_t>(rng());
+    while (((bits >> 10) & 31) == 31);  // not infinite or NaN
+    return bits;
+  };
+  const std::vector<std::vector<std::string>> channel_sets = {
+      {"depth"}, {"B", "G", "R"}, {"Y", "height", "z"}, {"A", "Y"}};
+  const std::vector<std::string> chosen = {"depth", "R", "height", "Y"};
+  int files = 0;
+  for (const bool tiled : {false, true}) {
+    for (const exr_compression_t compression :
+         {EXR_COMPRESSION_NONE, EXR_COMPRESSION_RLE, EXR_COMPRESSION_ZIPS, EXR_COMPRESSION_ZIP,
+          EXR_COMPRESSION_PIZ, EXR_COMPRESSION_PXR24}) {
+      for (std::size_t set = 0; set < channel_sets.size(); ++set) {
+        const int width = std::uniform_int_distribution<int>(1, 23)(rng);
+        const int height = std::uniform_int_distribution<int>(1, 41)(rng);
+        const exr_attr_v2i_t min{{{std::uniform_int_distribution<int>(-50, 50)(rng),
+                                   std::uniform_int_distribution<int>(-50, 50)(rng)}}};
+        const std::vector<std::string>& names = channel_sets[set];
+        std::vector<std::vector<std::uint16_t>> texels(names.size());
+        for (auto& channel : texels)
+          for (int i = 0; i < width * height; ++i) channel.push_back(random_half());
+        const fs::path path = dir / ("f" + std::to_string(files++) + ".exr");
+        INFO(path.filename().string()
+             << ": " << width << "x" << height << " from (" << min.x << ", " << min.y << "), tiled "
+             << tiled << ", compression " << compression << ", " << chosen[set]);
+        write_half_image(path, names, texels, width, height, min, tiled, compression);
+        const auto read = ikg::read_heightfield(path);
+        INFO((read.ok() ? std::string() : read.error().message));
+        REQUIRE(read.ok());
+        CHECK(read->width == width);
+        CHECK(read->height == height);
+        CHECK(read->size == Vec2(width - 1.0f, height - 1.0f));
+        const auto& expected =
+            texels[std::find(names.begin(), names.end(), chosen[set]) - names.begin()];
+        int wrong = 0;
+        for (int i = 0; i < width * height; ++i)
+          wrong += read->heights[i] != half_value(expected[i]);
+        CHECK(wrong == 0);
+      }
+    }
+  }
 }
 
 TEST_CASE("bad heightfield files: one line naming the file", "[runtime][ground][exr]") {
