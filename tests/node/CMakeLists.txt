@@ -36,16 +36,21 @@ endfunction()
 
 # Foot-planted bakes (issue 6's acceptance: "output valid per the Khronos validator"). The bake is
 # a FIXTURES_SETUP test writing into the build tree; the validation requires it (and node_modules),
-# so a failed bake fails the validation instead of validating a stale file.
+# so a failed bake fails the validation instead of validating a stale file. The bake also writes
+# its animation texture (--exr), which three.js's EXRLoader reads and exr_texture.mjs checks
+# against three's own skinning of the baked file.
 set(baked_dir "${CMAKE_CURRENT_BINARY_DIR}/baked")
 file(MAKE_DIRECTORY "${baked_dir}")
 set(sample_graphs "${PROJECT_BINARY_DIR}/samples/graphs")
 function(ikg_bake_validate_test name graph input output)
   add_test(NAME node.bake.${name}
-           COMMAND ikgraph bake ${sample_graphs}/${graph} --input ${input} --output ${baked_dir}/${output} ${ARGN})
+           COMMAND ikgraph bake ${sample_graphs}/${graph} --input ${input} --output ${baked_dir}/${output}
+                   --exr ${baked_dir}/${output}.exr ${ARGN})
   set_tests_properties(node.bake.${name} PROPERTIES FIXTURES_SETUP baked.${name} LABELS node TIMEOUT 300)
   ikg_node_test(node.validate.${name} validate.mjs ${baked_dir}/${output})
-  set_tests_properties(node.validate.${name} PROPERTIES FIXTURES_REQUIRED "node_modules;baked.${name}")
+  ikg_node_test(node.exr_texture.${name} exr_texture.mjs ${baked_dir}/${output}.exr ${baked_dir}/${output})
+  set_tests_properties(node.validate.${name} node.exr_texture.${name}
+                       PROPERTIES FIXTURES_REQUIRED "node_modules;baked.${name}")
 endfunction()
 
 # The bundled sample character, built by the samples/ target.

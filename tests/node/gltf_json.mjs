@@ -110,6 +110,27 @@ function readFloatAccessor(json, index) {
   return out;
 }
 
+// Skin `skinIndex`'s inverse bind matrices (column-major, 16 numbers) by joint node; identity
+// when the skin has none.
+export function inverseBindMatrices(json, skinIndex) {
+  const skin = json.skins[skinIndex];
+  const out = new Map();
+  if (skin.inverseBindMatrices === undefined) return out;
+  const accessor = json.accessors[skin.inverseBindMatrices];
+  if (accessor.componentType !== 5126 || accessor.type !== 'MAT4' || accessor.sparse || accessor.bufferView === undefined) {
+    throw new InputError(`accessors[${skin.inverseBindMatrices}]: inverse bind matrices are not dense FLOAT MAT4`);
+  }
+  const view = json.bufferViews[accessor.bufferView];
+  const bytes = bufferBytes(json, view.buffer);
+  const data = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  const base = (view.byteOffset ?? 0) + (accessor.byteOffset ?? 0);
+  const stride = view.byteStride ?? 64;
+  skin.joints.forEach((node, i) => {
+    out.set(node, Array.from({ length: 16 }, (_, k) => data.getFloat32(base + i * stride + 4 * k, true)));
+  });
+  return out;
+}
+
 const bufferCache = new WeakMap();
 function bufferBytes(json, index) {
   let cached = bufferCache.get(json.buffers[index]);

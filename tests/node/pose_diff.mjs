@@ -47,7 +47,7 @@ export function modelSize(pose) {
 // entries against a length would make the check meaningless for models in
 // centimetres (Fox) and impossible for tiny ones; this way 1e-5 means "moves
 // a point of the model by at most 1e-5 of the model's size" in both parts.
-function matrixError(a, b, size) {
+export function matrixError(a, b, size) {
   let translation = 0;
   for (let r = 0; r < 3; r++) translation = Math.max(translation, Math.abs(a[12 + r] - b[12 + r]));
   let scale = 0;

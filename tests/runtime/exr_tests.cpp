@@ -176,6 +176,20 @@ TEST_CASE("animation texture errors are one line naming the file, and nothing is
     CHECK(one_line_naming(r.error().message, dir / "bad.exr"));
     CHECK(listing(dir.path()).empty());
   }
+  SECTION("a joint name or clip name holding a NUL byte, which an EXR string cannot hold") {
+    ikg::Skeleton named = skeleton;
+    named.names[1] = std::string("hip\0s", 5);
+    const auto r = ikg::write_animation_texture(dir / "nul.exr", named, w.clip, w.fps);
+    REQUIRE_FALSE(r.ok());
+    CHECK(one_line_naming(r.error().message, dir / "nul.exr"));
+    CHECK(r.error().message.find("ikg.jointNames: joint 1") != std::string::npos);
+    ikg::BakedClip clip = w.clip;
+    clip.name = std::string("Walk\0", 5);
+    const auto c = ikg::write_animation_texture(dir / "nul.exr", skeleton, clip, w.fps);
+    REQUIRE_FALSE(c.ok());
+    CHECK(c.error().message.find("ikg.clip:") != std::string::npos);
+    CHECK(listing(dir.path()).empty());
+  }
   SECTION("reading a file that does not exist") {
     const auto r = ikg::read_animation_texture(dir / "nope.exr");
     REQUIRE_FALSE(r.ok());

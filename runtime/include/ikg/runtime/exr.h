@@ -62,7 +62,7 @@ Result<AnimationTexture> read_animation_texture(const std::filesystem::path& pat
 Result<Heightfield> read_heightfield(const std::filesystem::path& path);
 
 // Writes `field` as one FLOAT channel "Y" with the four placement attributes; ZIP, increasing-Y
-// scanlines, nothing else in the header: the same field gives the same bytes. Written to a
+// scanlines, no other attributes than OpenEXR's own: the same field gives the same bytes. Written to a
 // temporary name, then renamed into place.
 Status write_heightfield(const std::filesystem::path& path, const Heightfield& field);
 
