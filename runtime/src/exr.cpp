@@ -289,6 +289,11 @@ struct ChannelTarget {
 Status decode_channels(const fs::path& path, const ExrInput& in,
                        std::span<const ChannelTarget> targets) {
   const exr_const_context_t ctx = in.file.ctx;
+  // The decoder takes a row's stride in bytes as an int32.
+  for (const ChannelTarget& target : targets)
+    if (in.width * target.stride * static_cast<long long>(sizeof(float)) > INT32_MAX)
+      return fail(path, "dataWindow: rows of " + std::to_string(in.width) +
+                            " texels are too wide to decode");
   // Each chunk with its place from the data window's min, worked out here: OpenEXR 3.1 gives a
   // tile's indices as its start.
   struct Placed {
