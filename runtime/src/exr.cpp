@@ -1,6 +1,7 @@
-// OpenEXR animation textures and heightfields, through OpenEXRCore's C API (a plain C library on
-// zlib: loading OpenEXR's C++ stack cost every ikgraph start 3,558 symbol relocations). The only
-// file that includes OpenEXR headers.
+// OpenEXR animation textures and heightfields, through OpenEXRCore's C API: a plain C library on
+// zlib, where OpenEXR's C++ stack (libOpenEXR, Iex, IlmThread, Imath) made every ikgraph start
+// resolve twice the symbols (`ikgraph --version`: 4,546 symbol relocations, 2,440 without it).
+// The only file that includes OpenEXR headers.
 #include "ikg/runtime/exr.h"
 
 #include <openexr.h>
