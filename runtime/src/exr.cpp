@@ -41,16 +41,17 @@ constexpr const char* kHeightOffset = "ikg.heightfield.offset";
 constexpr const char* kHeightChannels[3] = {"height", "Y", "R"};
 constexpr const char* kHeightWriteChannel = "Y";
 
-// OpenEXR's messages may span lines; the user gets one.
+// OpenEXR's messages may span lines, and names quoted from a damaged header hold any byte; the
+// user gets one line.
 std::string one_line(std::string text) {
   for (char& c : text)
-    if (c == '\n' || c == '\r') c = ' ';
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = ' ';
   while (!text.empty() && (text.back() == ' ' || text.back() == '.')) text.pop_back();
   return text;
 }
 
 Error fail(const fs::path& path, const std::string& why) {
-  return Error{path.string() + ": " + why};
+  return Error{path.string() + ": " + one_line(why)};
 }
 
 // 2^28 texels (1 GiB of floats) is far beyond any terrain a walk needs or any texture a bake

@@ -316,6 +316,16 @@ TEST_CASE("a truncated or corrupted EXR gives one line naming the file, never a 
   };
   for (const char* name : {"texture.exr", "field.exr"}) {
     const std::string bytes = ikg::test::read_file(dir / name);
+    // Found by fuzzing: a type name holding a newline was quoted into the message as it was.
+    const std::string key("dataWindow\0box2i\0", 17);
+    const std::size_t window = bytes.find(key);
+    REQUIRE(window != std::string::npos);
+    for (const std::uint32_t claimed : {16u, 1u << 20}) {
+      std::string patched = bytes;
+      patched.replace(window, key.size(), std::string("dataWindow\0bo\nxi\0", 17));
+      std::memcpy(patched.data() + window + key.size(), &claimed, 4);
+      expect_one_line_or_ok(patched, true);
+    }
     INFO(name << ", " << bytes.size() << " bytes");
     for (std::size_t cut = 0; cut < bytes.size(); cut += cut < 2048 ? 1 : 97) {
       INFO("cut at " << cut);
