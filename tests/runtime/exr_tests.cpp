@@ -176,6 +176,20 @@ TEST_CASE("animation texture errors are one line naming the file, and nothing is
     CHECK(one_line_naming(r.error().message, dir / "bad.exr"));
     CHECK(listing(dir.path()).empty());
   }
+  SECTION("a joint name or clip name holding a NUL byte, which an EXR string cannot hold") {
+    ikg::Skeleton named = skeleton;
+    named.names[1] = std::string("hip\0s", 5);
+    const auto r = ikg::write_animation_texture(dir / "nul.exr", named, w.clip, w.fps);
+    REQUIRE_FALSE(r.ok());
+    CHECK(one_line_naming(r.error().message, dir / "nul.exr"));
+    CHECK(r.error().message.find("ikg.jointNames: joint 1") != std::string::npos);
+    ikg::BakedClip clip = w.clip;
+    clip.name = std::string("Walk\0", 5);
+    const auto c = ikg::write_animation_texture(dir / "nul.exr", skeleton, clip, w.fps);
+    REQUIRE_FALSE(c.ok());
+    CHECK(c.error().message.find("ikg.clip:") != std::string::npos);
+    CHECK(listing(dir.path()).empty());
+  }
   SECTION("reading a file that does not exist") {
     const auto r = ikg::read_animation_texture(dir / "nope.exr");
     REQUIRE_FALSE(r.ok());
@@ -271,4 +285,59 @@ TEST_CASE("an EXR data window too large for its file is refused before OpenEXR s
   // 2^31 texels in one row: one chunk, but a line buffer of 8 GiB.
   CHECK(with_max(0x7ffffffe, 0) ==
         (dir / "bad.exr").string() + ": dataWindow: 2147483647x1 texels is too large");
+}
+
+TEST_CASE("a truncated or corrupted EXR gives one line naming the file, never a crash",
+          "[runtime][exr]") {
+  // Every cut point of the header and the first chunks, then spaced through the pixels; then single
+  // bytes overwritten at random (fixed seed). Both readers, on a texture and on a heightfield.
+  const Walker w = walker();
+  ikg::test::TempDir dir;
+  ikg::Heightfield field;
+  field.width = 19;
+  field.height = 37;  // three ZIP chunks, the last one partial
+  for (int i = 0; i < field.width * field.height; ++i) field.heights.push_back(0.01f * (i % 97));
+  field.size = ikg::Vec2(1.8f, 3.6f);
+  REQUIRE(
+      ikg::write_animation_texture(dir / "texture.exr", w.doc.skeletons[0], w.clip, w.fps).ok());
+  REQUIRE(ikg::write_heightfield(dir / "field.exr", field).ok());
+  std::mt19937 rng(9127);
+  const fs::path bad = dir / "bad.exr";
+  const auto expect_one_line_or_ok = [&](const std::string& bytes, bool must_fail) {
+    ikg::test::write_file(bad, bytes);
+    const auto texture = ikg::read_animation_texture(bad);
+    const auto heights = ikg::read_heightfield(bad);
+    if (must_fail) {
+      CHECK_FALSE(texture.ok());
+      CHECK_FALSE(heights.ok());
+    }
+    if (!texture.ok()) CHECK(one_line_naming(texture.error().message, bad));
+    if (!heights.ok()) CHECK(one_line_naming(heights.error().message, bad));
+  };
+  for (const char* name : {"texture.exr", "field.exr"}) {
+    const std::string bytes = ikg::test::read_file(dir / name);
+    // Found by fuzzing: a type name holding a newline was quoted into the message as it was.
+    const std::string key("dataWindow\0box2i\0", 17);
+    const std::size_t window = bytes.find(key);
+    REQUIRE(window != std::string::npos);
+    for (const std::uint32_t claimed : {16u, 1u << 20}) {
+      std::string patched = bytes;
+      patched.replace(window, key.size(), std::string("dataWindow\0bo\nxi\0", 17));
+      std::memcpy(patched.data() + window + key.size(), &claimed, 4);
+      expect_one_line_or_ok(patched, true);
+    }
+    INFO(name << ", " << bytes.size() << " bytes");
+    for (std::size_t cut = 0; cut < bytes.size(); cut += cut < 2048 ? 1 : 97) {
+      INFO("cut at " << cut);
+      expect_one_line_or_ok(bytes.substr(0, cut), true);
+    }
+    for (int trial = 0; trial < 400; ++trial) {
+      std::string patched = bytes;
+      const std::size_t at = std::uniform_int_distribution<std::size_t>(0, bytes.size() - 1)(rng);
+      patched[at] = static_cast<char>(rng());
+      INFO("byte " << at << " set to "
+                   << static_cast<int>(static_cast<unsigned char>(patched[at])));
+      expect_one_line_or_ok(patched, false);
+    }
+  }
 }
