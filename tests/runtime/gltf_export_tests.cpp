@@ -492,7 +492,7 @@ TEST_CASE("glTF export: every written file passes the Khronos glTF-Validator",
       baked.push_back(resample(*doc, c, 0, c % 2 ? c : -1, "baked " + std::to_string(c)));
     }
     const std::string stem = fs::path(asset).stem().string();
-    for (const std::string name : {stem + ".glb", stem + ".gltf"}) {
+    for (const std::string& name : {stem + ".glb", stem + ".gltf"}) {
       INFO(name);
       REQUIRE(ikg::write_gltf(*doc, baked, dir / name).ok());
       written.push_back(dir / name);
