@@ -1,10 +1,6 @@
 // `ikgraph bake` on many clips and inputs: the same bytes for any --jobs, several inputs into
 // --output-dir, errors before anything is written, and a progress bar only on a terminal.
-#include <fcntl.h>
-#include <spawn.h>
 #include <sys/resource.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <catch2/catch.hpp>
 #include <cstdlib>
@@ -19,8 +15,6 @@ using ikg::test::read_file;
 using ikg::test::run_ikgraph;
 using ikg::test::shell_quoted;
 using ikg::test::walker_with_8_clips;
-
-extern char** environ;
 
 namespace {
 
@@ -274,26 +268,17 @@ TEST_CASE("an --all-clips bake faults its memory in a huge page at a time",
   const std::string output = (dir / "all.glb").string();
   for (const char* jobs : {"1", "2"}) {
     CAPTURE(jobs);
-    std::vector<std::string> args = {IKGRAPH_EXE,    "bake",        graph,      "--input",
-                                     input.string(), "--all-clips", "--fps",    "1000",
-                                     "--jobs",       jobs,          "--output", output};
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
-    pid_t pid = 0;
-    REQUIRE(posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ) == 0);
-    int status = 0;
-    rusage usage{};
-    REQUIRE(wait4(pid, &status, 0, &usage) == pid);
-    posix_spawn_file_actions_destroy(&actions);
-    REQUIRE(WIFEXITED(status));
-    REQUIRE(WEXITSTATUS(status) == 0);
+    // The faults of the shell run_ikgraph starts (about 80) and of ikgraph, once both are reaped.
+    rusage before{}, after{};
+    getrusage(RUSAGE_CHILDREN, &before);
+    const auto r =
+        run_ikgraph("bake " + shell_quoted(graph) + " --input " + shell_quoted(input) +
+                    " --all-clips --fps 1000 --jobs " + jobs + " --output " + shell_quoted(output));
+    getrusage(RUSAGE_CHILDREN, &after);
+    REQUIRE(r.exit_code == 0);
     // 8 clips of 1201 frames: 1,200 faults on 4 KiB pages, 300 with the threads' huge-page
     // reserves (batch_heap.h), most of them the program's own start.
-    CHECK(usage.ru_minflt < 600);
+    CHECK(after.ru_minflt - before.ru_minflt < 600);
   }
 }
 #endif
