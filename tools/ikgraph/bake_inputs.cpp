@@ -226,7 +226,9 @@ void prepare(Pipeline& p, std::size_t i) {
     p.queue.push(i, [&p, i, k] { bake_clip(p, i, k); });
   // On the thread that loaded the input, so that an input of one clip never changes threads: its
   // memory is freed into the arena it came from, and the next input on this thread reuses it
-  // (handed across threads, a 16-input bake took 7% more CPU time and 11% more page faults).
+  // (handed across threads, a 16-input bake took 8-10% more CPU time and 9% more page faults;
+  // handing only the write over evens out the threads' ends, yet the two-job bake then took 42.0
+  // against 40.6 ms).
   bake_clip(p, i, 0);
 }
 
