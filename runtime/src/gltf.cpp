@@ -1851,7 +1851,7 @@ void write(const GltfDocument& doc, std::span<const EncodedClip> clips, const fs
   const std::size_t original_animations = animations.size();
   const int view = static_cast<int>(views.size());
   // The clips' keys follow the source's buffers and images (each padded to 4 bytes, so the view is
-  // aligned), in one view. They are written from each clip's own bytes, not copied into `data`.
+  // aligned), in one view, each written from the clip's own bytes.
   const std::size_t view_start = data_size;
   std::size_t baked_bytes = 0;
   std::set<int> replaced;

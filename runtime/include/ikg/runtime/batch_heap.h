@@ -1,6 +1,6 @@
 // Batch heap: malloc set up for a short process that loads, bakes and writes (the ikgraph CLI).
 //
-// On the VMs this project is measured on, a page fault costs about 20 us, and most of a bake's
+// On the VMs this project is measured on, a 4 KiB page fault costs 8-9 us, and most of a bake's
 // page faults were malloc's arenas first touching fresh 4 KiB pages: reading a file and parsing its
 // JSON, every input, on every thread. These two calls make a thread's allocations land on
 // transparent huge pages instead, one fault per 2 MiB. They change malloc for the whole process,
