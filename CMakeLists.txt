@@ -17,6 +17,14 @@ if(IKG_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# ikgraph and the IK module each carry their own copy of the C++ runtime: loading libstdc++.so
+# took about 1.2 ms of each ikgraph start (a whole-process bake's serial part). They already share
+# no C++ symbols (the module hides all but its C entry point), and both free through the C library.
+# Off under the sanitizers, which bring their own operator new.
+include(CMakeDependentOption)
+cmake_dependent_option(IKG_STATIC_CXX_RUNTIME
+  "Link libstdc++ statically into ikgraph and the IK plugin module" ON
+  "NOT IKG_SANITIZE;CMAKE_CXX_COMPILER_ID MATCHES GNU|Clang" OFF)
 add_compile_options(-Wall -Wextra -Wpedantic)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -40,6 +40,9 @@ set_target_properties(ikg_ik_plugin PROPERTIES
   CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON)
 target_link_options(ikg_ik_plugin PRIVATE -Wl,--exclude-libs,ALL -Wl,--no-undefined)
+if(IKG_STATIC_CXX_RUNTIME)
+  target_link_options(ikg_ik_plugin PRIVATE -static-libstdc++)
+endif()
 target_link_libraries(ikg_ik_plugin PRIVATE ikg::ik)
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/ik.plugin.json ${ikg_plugins_dir}/ik.plugin.json COPYONLY)
 # Installed the same way: plugins/ beside the installed ikgraph.

@@ -335,6 +335,39 @@ TEST_CASE("a plugin that cannot be loaded is one line and exit 2", "[tools][cli]
   CHECK(bad.err.find("bad.plugin.json") != std::string::npos);
 }
 
+TEST_CASE("a third-party module drives a bake through ikgraph", "[tools][cli][plugin]") {
+  // The module is built as a user's would be, against the shared C++ runtime; with
+  // IKG_STATIC_CXX_RUNTIME ikgraph has a copy of its own, so strings, vectors and node objects
+  // made on one side are read, evaluated and freed on the other.
+  ikg::test::TempDir dir;
+  const auto graph = [&](const std::string& name, const std::string& alpha, bool scale_node) {
+    const std::string scale =
+        scale_node ? R"("half": {"type": "ScaleFloat", "value": 0.25, "scale": 2.0},)" : "";
+    ikg::test::write_file(dir / name, R"({"ikgraph": 1, "nodes": {
+      "clip": {"type": "SampleClip", "clip": "Walk"}, )" + scale + R"(
+      "left": {"type": "TwoBoneIK", "pose": "@clip", "tip": "foot_l", "alpha": )" + alpha + R"(,
+               "target": [0.1, 0.25, 0.2], "bend_source": "pole_vector"},
+      "out": {"type": "OutputPose", "pose": "@left"}}})");
+    return dir / name;
+  };
+  const auto bake = [&](const fs::path& g, const std::string& out) {
+    return run_ikgraph("bake " + quoted(g) + " --input " + quoted(ikg::test::sample_character()) +
+                       " --output " + quoted(dir / out) + " --plugin " +
+                       quoted(IKG_FIXTURE_PLUGINS_DIR));
+  };
+  const auto linked = bake(graph("linked.json", "\"@half.value\"", true), "linked.glb");
+  REQUIRE(linked.exit_code == 0);
+  REQUIRE(bake(graph("literal.json", "0.5", false), "literal.glb").exit_code == 0);
+  REQUIRE(bake(graph("full.json", "1.0", false), "full.glb").exit_code == 0);
+  // 0.25 * 2 reached TwoBoneIK's alpha: the same bytes as alpha 0.5 written in the graph.
+  CHECK(ikg::test::read_file(dir / "linked.glb") == ikg::test::read_file(dir / "literal.glb"));
+  CHECK(ikg::test::read_file(dir / "linked.glb") != ikg::test::read_file(dir / "full.glb"));
+  const auto nodes = run_ikgraph("graph nodes --plugin " + quoted(IKG_FIXTURE_PLUGINS_DIR));
+  REQUIRE(nodes.exit_code == 0);
+  CHECK(nodes.out.find("ScaleFloat (Math, ScaleFloat): value * scale (third-party test plugin)") !=
+        std::string::npos);
+}
+
 namespace {
 
 // "PASS" or "FAIL" for expectation k of a spec, from `ikgraph test` output ("" when absent).

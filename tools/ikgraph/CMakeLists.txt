@@ -20,6 +20,9 @@ add_executable(ikgraph
 )
 target_include_directories(ikgraph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ikgraph PRIVATE ikgraph_report ikg::runtime ikg::graph CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(IKG_STATIC_CXX_RUNTIME)  # see the top-level CMakeLists.txt
+  target_link_options(ikgraph PRIVATE -static-libstdc++)
+endif()
 install(TARGETS ikgraph RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The IK plugin is loaded from plugins/ beside the executable: build it with the program.
 add_dependencies(ikgraph ikg_ik_plugin)
