@@ -122,6 +122,23 @@ TEST_CASE("a folder given as a graph or a spec is one line", "[tools][cli]") {
   check_rejected(run_ikgraph("test " + quoted(dir.path())), dir.path().filename().string());
 }
 
+TEST_CASE("bake --units takes only the units it knows", "[tools][cli][bake]") {
+  ikg::test::TempDir dir;
+  const std::string bake = "bake " +
+                           quoted(fs::path(IKG_SOURCE_DIR) / "samples/graphs/identity.json") +
+                           " --input " + quoted(ikg::test::sample_character()) + " --fps 5 -o " +
+                           quoted(dir / "o.glb") + " --feet foot_l --units ";
+  for (const std::string bad : {"km", "M", "''", "metres"}) {
+    INFO(bad);
+    check_rejected(run_ikgraph(bake + bad), "--units");
+    CHECK(fs::is_empty(dir.path()));
+  }
+  for (const std::string good : {"auto", "m", "cm", "mm", "model"}) {
+    INFO(good);
+    CHECK(run_ikgraph(bake + good).exit_code == 0);
+  }
+}
+
 TEST_CASE("ikgraph test rejects bad spec fields by name", "[tools][cli]") {
   ikg::test::TempDir dir;
   const std::string position = R"({"bone": "foot_l", "frame": 0, "position": [0.1, 0.25, 0.2]})";
@@ -154,6 +171,16 @@ TEST_CASE("ikgraph test rejects bad spec fields by name", "[tools][cli]") {
                                         "tolerance": "tight"})"),
                    "x.test.json: expect[1]");
     check_rejected(run_spec("", "5"), "x.test.json: expect[0]");
+  }
+  SECTION("bone and equals_source of the wrong type are named") {
+    // They were "expect[0]: a field of the wrong type", and equals_source false an unknown kind.
+    for (const std::string bone : {"5", "null", "[\"foot_l\"]"})
+      check_rejected(
+          run_spec("", R"({"bone": )" + bone + R"(, "frame": 0, "position": [0, 0, 0]})"),
+          "x.test.json: expect[0].bone: expected a bone name");
+    for (const std::string flag : {"1", "false", "\"yes\"", "null"})
+      check_rejected(run_spec("", R"({"equals_source": )" + flag + "}"),
+                     "x.test.json: expect[0].equals_source: expected true");
   }
 }
 

@@ -156,7 +156,7 @@ TEST_CASE("quality report: an unchanged clip measures the same before and after"
   CHECK(r.baked.max_rotation_deviation == 0.0f);
   CHECK(cli::metric_value(r.baked, "no_such_metric") == std::nullopt);
   // The JSON states both, and the contacts on which both were measured.
-  const auto j = cli::quality_json(r, s);
+  const auto j = cli::quality_json(r, s, cli::report_units(s));
   CHECK(j["source"] == j["baked"]);
   REQUIRE(j["contacts"].size() == 2);
   CHECK(j["contacts"][0]["source_skate"] == j["contacts"][0]["baked_skate"]);
@@ -174,7 +174,7 @@ TEST_CASE("quality report: a fixed slide shows as skate before and none after",
   CHECK(r.source.total_skate > 0.01f);
   CHECK(r.baked.total_skate == Approx(0.0).margin(1e-6));
   CHECK(r.baked.max_rotation_deviation == 0.0f);  // translations only
-  const std::string table = cli::quality_table(r, s);
+  const std::string table = cli::quality_table(r, s, cli::report_units(s));
   CHECK(count(table, "\n") <= 14);  // short
   CHECK(table.find("skate, total") != std::string::npos);
   CHECK(table.find("foot_l, foot_r (--feet)") != std::string::npos);
@@ -273,11 +273,11 @@ TEST_CASE("quality report: heights on a heightfield, given or reported by a node
     CHECK(r->planted_height[0] == Approx(0.05f));
     CHECK(r->series[0].baked_height[0] == Approx(0.05f));
     CHECK(r->series[0].source_height[0] == Approx(0.03f));
-    const auto j = cli::quality_json(*r, s);
+    const auto j = cli::quality_json(*r, s, cli::report_units(s));
     CHECK(j["ground"]["surface"]["kind"] == "heightfield");
     CHECK(j["ground"]["surface"]["width"] == 2);
-    CHECK(cli::quality_table(*r, s).find("; ground: the spec's heightfield 2 x 2") !=
-          std::string::npos);
+    CHECK(cli::quality_table(*r, s, cli::report_units(s))
+              .find("; ground: the spec's heightfield 2 x 2") != std::string::npos);
   }
   SECTION("the ground a node of the graph reports (Node::ground())") {
     NodeRegistry registry;
@@ -421,8 +421,8 @@ TEST_CASE("html report: plots, shaded contacts and a filmstrip, self-contained a
   const Motion fixed = step_in_place(s, 0.0f);
   const cli::QualityReport r = measure(s, source, fixed);
   const cli::HtmlClip clip{"Step", "Step_ik", source.times, source.frames, fixed.frames, &r};
-  const std::string page = cli::html_report("test", s, std::span(&clip, 1));
-  CHECK(page == cli::html_report("test", s, std::span(&clip, 1)));
+  const std::string page = cli::html_report("test", s, std::span(&clip, 1), cli::report_units(s));
+  CHECK(page == cli::html_report("test", s, std::span(&clip, 1), cli::report_units(s)));
   for (const char* id : {"foot-height", "foot-speed", "skate-per-contact", "filmstrip"})
     CHECK(count(page, std::string("<svg id=\"") + id + "\"") == 1);
   // Two panels per plot (one per foot), each with a source and a baked line.
@@ -631,7 +631,7 @@ TEST_CASE("quality table: millimetres for a model in metres, model units for a l
           "[tools][quality]") {
   const Skeleton s = two_feet();
   const Motion source = step_in_place(s, 0.001f), baked = step_in_place(s, 0.0002f);
-  const std::string metres = cli::quality_table(measure(s, source, baked), s);
+  const std::string metres = cli::quality_table(measure(s, source, baked), s, cli::report_units(s));
   INFO(metres);
   CHECK(cli::report_units(s).metres);
   CHECK(row(metres, "skate, total").first == "14.00 mm");  // 1 mm per step, 14 steps
@@ -643,7 +643,8 @@ TEST_CASE("quality table: millimetres for a model in metres, model units for a l
     const auto [a, motion] = scaled(s, source, 100.0f, true);
     const Motion baked_motion = scaled(s, baked, 100.0f, true).second;
     CHECK(cli::report_units(a).metres);
-    const std::string table = cli::quality_table(measure(a, motion, baked_motion), a);
+    const std::string table =
+        cli::quality_table(measure(a, motion, baked_motion), a, cli::report_units(a));
     INFO(table);
     for (const char* label :
          {"skate, total", "skate, max per contact", "penetration", "float while planted"})
@@ -656,7 +657,7 @@ TEST_CASE("quality table: millimetres for a model in metres, model units for a l
     CHECK_FALSE(units.metres);
     CHECK(units.extent == Approx(100.0f * cli::report_units(s).extent).epsilon(1e-4));
     const cli::QualityReport r = measure(big, motion, baked_motion);
-    const std::string table = cli::quality_table(r, big);
+    const std::string table = cli::quality_table(r, big, units);
     INFO(table);
     CHECK(table.find(" mm") == std::string::npos);
     CHECK(table.find(" m/s") == std::string::npos);
@@ -665,8 +666,55 @@ TEST_CASE("quality table: millimetres for a model in metres, model units for a l
     char expected[32];
     std::snprintf(expected, sizeof expected, "%.3f units", double(r.source.total_skate));
     CHECK(row(table, "skate, total").first == expected);
-    CHECK(cli::quality_json(r, big)["length_units"] == "model units");
-    CHECK(cli::quality_json(measure(s, source, baked), s)["length_units"] == "m");
+    CHECK(cli::quality_json(r, big, units)["length_units"] == "model units");
+    CHECK(cli::quality_json(measure(s, source, baked), s, cli::report_units(s))["length_units"] ==
+          "m");
+  }
+  SECTION("--units cm: the rig 100 times larger shows the metre rig's millimetres and speeds") {
+    const auto [big, motion] = scaled(s, source, 100.0f, false);
+    const Motion baked_motion = scaled(s, baked, 100.0f, false).second;
+    const cli::ReportUnits cm = cli::report_units(big, "cm");
+    CHECK(cm.metres);
+    CHECK(cm.given);
+    const cli::QualityReport r = measure(big, motion, baked_motion);
+    const std::string table = cli::quality_table(r, big, cm);
+    INFO(table);
+    // Float is measured above thresholds in model units, which the two rigs do not share.
+    for (const char* label : {"skate, total", "skate, max per contact", "penetration"})
+      CHECK(row(table, label) == row(metres, label));
+    const auto speeds = [](const std::string& t) { return t.substr(0, t.find('\n')); };
+    CHECK(speeds(table).substr(speeds(table).find("ground speed")) ==
+          speeds(metres).substr(speeds(metres).find("ground speed")));
+    CHECK(table.find("the model in cm (--units cm)") != std::string::npos);
+    CHECK(cli::quality_json(r, big, cm)["length_units"] == "cm");
+    // The page too: its metrics table and ground speeds as the metre rig's page has them.
+    const cli::QualityReport small = measure(s, source, baked);
+    const cli::HtmlClip a{"Step", "Step_ik", source.times, source.frames, baked.frames, &small};
+    const cli::HtmlClip b{"Step", "Step_ik", motion.times, motion.frames, baked_motion.frames, &r};
+    const auto skate_row = [](const std::string& page) {
+      const std::size_t from = page.find("<tr><td>skate, total</td>");
+      return from == std::string::npos ? "" : page.substr(from, page.find("</tr>", from) - from);
+    };
+    const auto speed_note = [](const std::string& page) {
+      const std::size_t from = page.find("ground speed");
+      return page.substr(from, page.find(" baked", from) - from);
+    };
+    const std::string page_m = cli::html_report("t", s, std::span(&a, 1), cli::report_units(s));
+    const std::string page_cm = cli::html_report("t", big, std::span(&b, 1), cm);
+    CHECK(skate_row(page_cm) == "<tr><td>skate, total</td><td>14.00 mm</td><td>2.80 mm</td>");
+    CHECK(skate_row(page_cm) == skate_row(page_m));
+    CHECK(speed_note(page_cm) == speed_note(page_m));
+    // Given in mm, the same lengths read ten times smaller.
+    CHECK(row(cli::quality_table(r, big, cli::report_units(big, "mm")), "skate, total").first ==
+          "1.40 mm");
+  }
+  SECTION("--units model: a rig in metres shown as is") {
+    const cli::ReportUnits model = cli::report_units(s, "model");
+    CHECK_FALSE(model.metres);
+    const std::string table = cli::quality_table(measure(s, source, baked), s, model);
+    CHECK(row(table, "skate, total").first == "0.014 units");
+    CHECK(table.find("lengths in model units (--units model)") != std::string::npos);
+    CHECK(cli::quality_json(measure(s, source, baked), s, model)["length_units"] == "model units");
   }
 }
 
@@ -682,27 +730,38 @@ TEST_CASE("bake --report: the Fox (in cm) in model units, CesiumMan (in m) in mm
     std::string graph, clip, units;
   };
   for (const Case& c : {Case{*fox, "fox_foot_plant.json", "Walk", "units"},
+                        Case{*fox, "fox_foot_plant.json", "Walk", "cm"},
                         Case{*cesium, "cesiumman_foot_plant.json", "0", "mm"}}) {
-    INFO(c.graph);
+    INFO(c.graph << " " << c.units);
+    // "cm": the Fox with --units cm, its table in mm as a metre rig's.
+    const std::string given = c.units == "cm" ? " --units cm" : "";
     const auto r =
         run_ikgraph("bake " + shell_quoted(graphs + c.graph) + " --input " + shell_quoted(c.input) +
                     " --clip " + c.clip + " --output " + shell_quoted(dir / "out.glb") +
-                    " --report " + shell_quoted(dir / "q.json"));
+                    " --report " + shell_quoted(dir / "q.json") + given);
     INFO(r.out << r.err);
     REQUIRE(r.exit_code == 0);
     const auto q =
         nlohmann::json::parse(ikg::test::read_file(dir / "q.json"))["clips"][0]["quality"];
     const auto [source, baked] = row(r.out, "skate, total");
-    REQUIRE(source.size() > c.units.size());
-    CHECK(source.substr(source.size() - c.units.size()) == c.units);
-    CHECK(baked.substr(baked.size() - c.units.size()) == c.units);
+    const std::string shown_unit = c.units == "cm" ? "mm" : c.units;
+    REQUIRE(source.size() > shown_unit.size());
+    CHECK(source.substr(source.size() - shown_unit.size()) == shown_unit);
+    CHECK(baked.substr(baked.size() - shown_unit.size()) == shown_unit);
     // The table shows the JSON's model-unit value, times 1000 for mm: the Fox's walk slides tens
     // of cm (it printed 50029.81 mm for 50 cm), CesiumMan's tens of mm.
     const double json_skate = q["source"]["total_skate"].get<double>();
     const double shown = std::stod(source);
-    CHECK(shown == Approx(c.units == "mm" ? json_skate * 1000.0 : json_skate).margin(0.01));
+    const double per_unit = c.units == "mm" ? 1000.0 : c.units == "cm" ? 10.0 : 1.0;
+    CHECK(shown == Approx(json_skate * per_unit).margin(0.01));
     CHECK(shown > 1.0);
-    CHECK(shown < 1000.0);
-    CHECK(q["length_units"] == (c.units == "mm" ? "m" : "model units"));
+    CHECK(shown < (c.units == "cm" ? 10000.0 : 1000.0));
+    CHECK(q["length_units"] == (c.units == "mm" ? "m" : c.units == "cm" ? "cm" : "model units"));
+    // The ground speed too: the Fox walks in place at about 1 m/s, 100 cm/s in its own units.
+    const std::size_t at = r.out.find("ground speed ") + 13;
+    const double speed = std::stod(r.out.substr(at));
+    const double json_speed = q["ground_velocity"]["source_speed"].get<double>();
+    CHECK(speed == Approx(c.units == "cm" ? json_speed / 100.0 : json_speed).margin(0.001));
+    CHECK(r.out.substr(r.out.find(' ', at), 5) == (c.units == "units" ? " unit" : " m/s "));
   }
 }

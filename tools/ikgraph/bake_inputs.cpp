@@ -105,6 +105,7 @@ struct InputBake {
   const BakeCommandOptions* o = nullptr;
   std::unique_ptr<GraphJob> job;
   std::vector<ReportFoot> feet;  // --feet, parsed against the input's skeleton
+  ReportUnits units;             // how its quality report shows lengths (--units)
   std::vector<ClipBake> clips;
   std::vector<fs::path> exrs;  // per clip, when --exr
   std::atomic<std::size_t> clips_left{0};
@@ -173,6 +174,7 @@ void prepare(Pipeline& p, std::size_t i) {
     }
     indices.push_back(index);
   }
+  in.units = report_units(job.target_skeleton(), o.units);
   if (!o.feet.empty()) {
     auto parsed = parse_feet(o.feet, job.target_skeleton(), "--feet");
     if (!parsed) return failed(parsed.error());
@@ -283,8 +285,8 @@ void bake_clip(Pipeline& p, std::size_t i, std::size_t k) {
     if (!o.report.empty() || !o.html.empty() || !o.feet.empty()) {
       auto m = measure_bake(clip, *graph, &job.graph_file, result, in.feet);
       if (!m) return Error{o.input + ": " + clip.name + ": " + m.error().message};
-      c.report["quality"] = quality_json(m->report, job.target_skeleton());
-      c.lines += quality_table(m->report, job.target_skeleton());
+      c.report["quality"] = quality_json(m->report, job.target_skeleton(), in.units);
+      c.lines += quality_table(m->report, job.target_skeleton(), in.units);
       c.measured = std::move(*m);
     }
     // Encoded here, on every core: encoding was most of writing a file of many clips. Unless a
@@ -376,7 +378,7 @@ void write(Pipeline& p, std::size_t i) {
       const std::string title = "ikgraph bake: " + fs::path(o.graph).filename().string() + " on " +
                                 fs::path(o.input).filename().string();
       if (auto written = write_file_atomically(
-              o.html, html_report(title, job.target_skeleton(), pages), "the report");
+              o.html, html_report(title, job.target_skeleton(), pages, in.units), "the report");
           !written)
         return written;
       in.written.emplace_back(o.html);

@@ -25,6 +25,7 @@ struct BakeCommandOptions {
   std::string report;
   std::string html;  // --html: the quality report as a page
   std::string feet;  // --feet ANKLE[:TOE],...: the feet the quality report measures
+  std::string units = "auto";  // --units: the model's unit for the report (report_units())
   std::string reduce;  // --reduce TOL: key reduction, metres (not given: every frame a key)
   std::string reduce_contacts;  // --reduce-contacts TOL
   bool reduce_given = false, reduce_contacts_given = false;

@@ -157,7 +157,8 @@ std::string line_plot(const std::string& id, const std::string& title, const std
   return s;
 }
 
-std::string skate_chart(const std::string& id, const QualityReport& q, const Skeleton& skeleton) {
+std::string skate_chart(const std::string& id, const QualityReport& q, const Skeleton& skeleton,
+                        const ReportUnits& units) {
   const std::size_t n = std::min(q.source.contacts.size(), q.baked.contacts.size());
   const double top = 16.0, h = 160.0, bottom = 44.0;
   const double height = top + h + bottom;
@@ -167,7 +168,6 @@ std::string skate_chart(const std::string& id, const QualityReport& q, const Ske
   double hi = 0.0;
   for (std::size_t i = 0; i < n; ++i)
     hi = std::max({hi, double(q.source.contacts[i].skate), double(q.baked.contacts[i].skate)});
-  const ReportUnits units = report_units(skeleton);
   hi = std::max(hi * units.table_scale * 1.1, 1.0);
   const double w = plot_width - left - right;
   s += "<rect class=\"frame\" x=\"" + num(left) + "\" y=\"" + num(top) + "\" width=\"" + num(w) +
@@ -307,8 +307,7 @@ std::string filmstrip(const std::string& id, const HtmlClip& clip, const Skeleto
   return s;
 }
 
-std::string metrics_table(const QualityReport& q, const Skeleton& skeleton) {
-  const ReportUnits u = report_units(skeleton);
+std::string metrics_table(const QualityReport& q, const Skeleton& skeleton, const ReportUnits& u) {
   std::string s =
       "<table class=\"metrics\"><tr><th>metric</th><th>source</th><th>baked</th></tr>\n";
   for (const MetricInfo& m : metric_list()) {
@@ -330,9 +329,9 @@ std::string metrics_table(const QualityReport& q, const Skeleton& skeleton) {
   for (const ReportFoot& f : q.feet) feet += (feet.empty() ? "" : ", ") + skeleton.names[f.ankle];
   s += "<p class=\"note\">Feet " + escape(feet.empty() ? std::string("none") : feet) + " (" +
        escape(q.feet_from) + "); contacts " + escape(q.contacts_from) + "; ground speed " +
-       fmt("%.3f", q.source_ground.velocity.norm()) + " " + u.speed + " in the source, " +
-       fmt("%.3f", q.baked_ground.velocity.norm()) + " " + u.speed + " baked (" +
-       escape(q.velocity_from) +
+       fmt("%.3f", u.metres_per_unit * q.source_ground.velocity.norm()) + " " + u.speed +
+       " in the source, " + fmt("%.3f", u.metres_per_unit * q.baked_ground.velocity.norm()) + " " +
+       u.speed + " baked (" + escape(q.velocity_from) +
        "). Heights and speeds are of the contact point (the ankle) in the ground frame; float is " +
        "measured above the ankle's lowest height in the source.</p>\n";
   return s;
@@ -359,7 +358,7 @@ polyline.baked, .stick.baked { stroke: #c0392b; }
 }  // namespace
 
 std::string html_report(const std::string& title, const Skeleton& skeleton,
-                        std::span<const HtmlClip> clips) {
+                        std::span<const HtmlClip> clips, const ReportUnits& units) {
   std::string s =
       "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" +
       escape(title) + "</title>\n" + style + "</head>\n<body>\n<h1>" + escape(title) +
@@ -373,7 +372,7 @@ std::string html_report(const std::string& title, const Skeleton& skeleton,
     const int frames = static_cast<int>(c.times.size());
     s += "<section class=\"clip\" id=\"clip" + suffix + "\">\n<h2>" + escape(c.source_name) +
          " &#8594; " + escape(c.baked_name) + " (" + std::to_string(frames) + " frames)</h2>\n";
-    s += metrics_table(q, skeleton);
+    s += metrics_table(q, skeleton, units);
     std::vector<Series> height, speed;
     for (std::size_t k = 0; k < q.feet.size(); ++k) {
       std::vector<std::pair<int, int>> contacts;
@@ -385,12 +384,12 @@ std::string html_report(const std::string& title, const Skeleton& skeleton,
           Series{name, &q.series[k].source_height, &q.series[k].baked_height, contacts});
       speed.push_back(Series{name, &q.series[k].source_speed, &q.series[k].baked_speed, contacts});
     }
-    const ReportUnits units = report_units(skeleton);
     s += line_plot("foot-height" + suffix, "Foot height above the ground",
-                   units.metres ? "cm" : "units", units.metres ? 100.0 : 1.0, c.times, height);
+                   units.metres ? "cm" : "units",
+                   units.metres ? 100.0 * units.metres_per_unit : 1.0, c.times, height);
     s += line_plot("foot-speed" + suffix, "Foot horizontal speed in the ground frame", units.speed,
-                   1.0, c.times, speed);
-    s += skate_chart("skate-per-contact" + suffix, q, skeleton);
+                   units.metres_per_unit, c.times, speed);
+    s += skate_chart("skate-per-contact" + suffix, q, skeleton, units);
     s += filmstrip("filmstrip" + suffix, c, skeleton);
     s += "</section>\n";
   }

@@ -24,7 +24,8 @@ struct HtmlClip {
   const QualityReport* quality = nullptr;
 };
 
+// Lengths and speeds as `units` shows them (report_units()).
 std::string html_report(const std::string& title, const Skeleton& skeleton,
-                        std::span<const HtmlClip> clips);
+                        std::span<const HtmlClip> clips, const ReportUnits& units);
 
 }  // namespace ikg::cli

@@ -542,7 +542,7 @@ Result<MeasuredBake> measure_bake(const Clip& source, const CompiledGraph& graph
   return out;
 }
 
-ReportUnits report_units(const Skeleton& skeleton) {
+ReportUnits report_units(const Skeleton& skeleton, std::string_view unit) {
   ReportUnits u;
   std::vector<Mat4> model(skeleton.joint_count());
   local_to_model(skeleton, skeleton.rest, model);
@@ -553,8 +553,18 @@ ReportUnits report_units(const Skeleton& skeleton) {
     hi = hi.cwiseMax(p);
   }
   u.extent = model.empty() || !(hi - lo).allFinite() ? 0.0f : (hi - lo).norm();
-  if (u.extent > ReportUnits::max_metres_extent) {
+  for (const auto& [name, metres_per_unit] : {std::pair{"m", 1.0}, {"cm", 0.01}, {"mm", 0.001}})
+    if (unit == name) {
+      u.given = true;
+      u.unit = name;
+      u.metres_per_unit = metres_per_unit;
+      u.table_scale = 1000.0 * metres_per_unit;
+      return u;
+    }
+  u.given = unit == "model";
+  if (u.given || u.extent > ReportUnits::max_metres_extent) {
     u.metres = false;
+    u.unit = "model units";
     u.table_scale = 1.0;
     u.length = "units";
     u.speed = "units/s";
@@ -562,7 +572,7 @@ ReportUnits report_units(const Skeleton& skeleton) {
   return u;
 }
 
-ojson quality_json(const QualityReport& r, const Skeleton& s) {
+ojson quality_json(const QualityReport& r, const Skeleton& s, const ReportUnits& units) {
   ojson j = ojson::object();
   j["feet_from"] = r.feet_from;
   j["contacts_from"] = r.contacts_from;
@@ -578,7 +588,7 @@ ojson quality_json(const QualityReport& r, const Skeleton& s) {
   }
   j["feet"] = std::move(feet);
   j["looping"] = r.looping;
-  j["length_units"] = report_units(s).metres ? "m" : "model units";
+  j["length_units"] = units.unit;
   j["ground"] = {{"from", r.ground_from},
                  {"height", r.source_ground.height},
                  {"normal", vec3_json(r.source_ground.normal)}};
@@ -619,19 +629,24 @@ ojson quality_json(const QualityReport& r, const Skeleton& s) {
   return j;
 }
 
-std::string quality_table(const QualityReport& r, const Skeleton& s) {
-  const ReportUnits units = report_units(s);
+std::string quality_table(const QualityReport& r, const Skeleton& s, const ReportUnits& units) {
+  // Speeds in m/s when the model's unit is known: metres_per_unit is 1 in model units.
+  const double speed_scale = units.metres_per_unit;
   std::string feet;
   for (const ReportFoot& f : r.feet) feet += (feet.empty() ? "" : ", ") + s.names[f.ankle];
-  std::string out = "  feet " + (feet.empty() ? std::string("none") : feet) + " (" + r.feet_from +
-                    "); " + std::to_string(r.contacts.size()) + " contacts (" + r.contacts_from +
-                    "); ground speed " + format("%.3f", r.source_ground.velocity.norm()) + " " +
-                    units.speed + " source, " + format("%.3f", r.baked_ground.velocity.norm()) +
-                    " " + units.speed + " baked" +
-                    (r.surface ? "; ground: " + r.ground_from : std::string()) + "\n";
+  std::string out =
+      "  feet " + (feet.empty() ? std::string("none") : feet) + " (" + r.feet_from + "); " +
+      std::to_string(r.contacts.size()) + " contacts (" + r.contacts_from + "); ground speed " +
+      format("%.3f", speed_scale * r.source_ground.velocity.norm()) + " " + units.speed +
+      " source, " + format("%.3f", speed_scale * r.baked_ground.velocity.norm()) + " " +
+      units.speed + " baked" + (r.surface ? "; ground: " + r.ground_from : std::string()) + "\n";
   if (!units.metres)
-    out += "  lengths in model units: the skeleton spans " + format("%.1f", units.extent) +
-           " units at rest, too large for metres\n";
+    out += units.given
+               ? std::string("  lengths in model units (--units model)\n")
+               : "  lengths in model units: the skeleton spans " + format("%.1f", units.extent) +
+                     " units at rest, too large for metres (--units gives the unit)\n";
+  else if (units.unit != "m")
+    out += "  the model in " + units.unit + " (--units " + units.unit + "): lengths shown in mm\n";
   char line[160];
   std::snprintf(line, sizeof line, "  %-30s %16s %16s\n", "metric", "source", "baked");
   out += line;

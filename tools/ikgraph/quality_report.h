@@ -110,22 +110,31 @@ float max_contact_skate(const MotionMetrics& metrics);
 // house in metres, so its model is taken to be in other units (the Fox is in cm) and lengths are
 // shown in model units, labelled so. A rig scaled to metres by an ancestor node (an armature at
 // 0.01 over joints in cm) is in metres: the skeleton holds every ancestor of the skin's joints.
+// `bake --units` says what the model's unit is instead of judging it.
 struct ReportUnits {
   static constexpr float max_metres_extent = 20.0f;
-  bool metres = true;
-  float extent = 0.0f;        // the rest pose's joint bounding box diagonal, model units
-  double table_scale = 1000;  // the table's value per model unit
-  std::string length = "mm";  // the table's length label: "mm" or "units"
-  std::string speed = "m/s";  // "m/s" or "units/s"
+  bool metres = true;            // lengths convert to metres (judged, or given by --units)
+  float extent = 0.0f;           // the rest pose's joint bounding box diagonal, model units
+  double metres_per_unit = 1.0;  // 1 for m, 0.01 for cm, 0.001 for mm; 1 in model units
+  double table_scale = 1000;     // the table's value per model unit
+  std::string unit = "m";        // the model's unit: "m", "cm", "mm" or "model units"
+  std::string length = "mm";     // the table's length label: "mm" or "units"
+  std::string speed = "m/s";     // "m/s" or "units/s"
+  bool given = false;            // by --units, not judged from the extent
 };
-ReportUnits report_units(const Skeleton& skeleton);
+// The --units values: the model's unit, or "auto" (judged as above).
+inline constexpr const char* report_unit_names[] = {"auto", "m", "cm", "mm", "model"};
+// `unit`: one of report_unit_names (anything else is "auto").
+ReportUnits report_units(const Skeleton& skeleton, std::string_view unit = "auto");
 
 // {"feet_from", "feet", "contacts", "ground", "source", "baked", ...}; joints by name; lengths in
-// model units, "length_units" says which ("m", or "model units" as report_units() judges).
-nlohmann::ordered_json quality_json(const QualityReport& report, const Skeleton& skeleton);
+// model units, "length_units" says which (`units.unit`: "m", "cm", "mm" or "model units").
+nlohmann::ordered_json quality_json(const QualityReport& report, const Skeleton& skeleton,
+                                    const ReportUnits& units);
 
 // A few lines: metric, source, baked; preceded by a line on the feet, contacts and ground speed
 // (and on the units, when the model is not in metres).
-std::string quality_table(const QualityReport& report, const Skeleton& skeleton);
+std::string quality_table(const QualityReport& report, const Skeleton& skeleton,
+                          const ReportUnits& units);
 
 }  // namespace ikg::cli

@@ -4,6 +4,7 @@
 // the inputs.
 #include <cctype>
 #include <filesystem>
+#include <iterator>
 #include <map>
 #include <optional>
 #include <span>
@@ -13,6 +14,7 @@
 #include "bake_inputs.h"
 #include "cli.h"
 #include "ikg/graph/bake_clips.h"
+#include "quality_report.h"
 #include "reduce.h"
 
 namespace ikg::cli {
@@ -192,6 +194,11 @@ void add_bake_command(CLI::App& app, Run& run) {
   cmd->add_option("--feet", o->feet,
                   "Feet the quality report measures, ANKLE[:TOE],... (default: the graph's "
                   "FootPlant node, else the legs guessed from the skeleton)");
+  cmd->add_option("--units", o->units,
+                  "The model's unit, for the quality report's lengths: m, cm, mm, model (shown "
+                  "as is), or auto (default: m, unless the rest pose spans more than 20 units)")
+      ->check(CLI::IsMember(
+          std::vector<std::string>(std::begin(report_unit_names), std::end(report_unit_names))));
   cmd->add_option("--reduce", o->reduce,
                   "Key reduction: keep only the keys needed for every joint to stay within TOL "
                   "metres of the baked clip (docs/key-reduction.md)")

@@ -318,7 +318,8 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
     if (!tolerance_read) return fail(tolerance_read.error()), false;
     const double tolerance = *tolerance_read;
     if (x.contains("bone")) {
-      const std::string bone = x.value("bone", "");
+      if (!x["bone"].is_string()) return fail(Error{where + ".bone: expected a bone name"}), false;
+      const std::string bone = x["bone"].get<std::string>();
       const int joint = skeleton.find(bone);
       if (joint < 0)
         return fail(Error{where + ".bone: " + shown(json(bone)) + " not in the skeleton"}), false;
@@ -552,7 +553,9 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
                  (shape_ok
                       ? ": largest difference " + fmt(worst) + " (tolerance " + fmt(tolerance) + ")"
                       : ": frames or joints differ"));
-    } else if (x.value("equals_source", false)) {
+    } else if (x.contains("equals_source")) {
+      if (x["equals_source"] != true)
+        return fail(Error{where + ".equals_source: expected true"}), false;
       // The baked clip against the source sampled at the same frames: every joint's local TRS, or
       // only the joints in "bones", or all but those in "except" (the joints a graph leaves alone).
       std::vector<char> compared(joints, 1);
