@@ -368,6 +368,31 @@ TEST_CASE("a third-party module drives a bake through ikgraph", "[tools][cli][pl
         std::string::npos);
 }
 
+TEST_CASE("an exception thrown in a third-party module is one line and no crash",
+          "[tools][cli][plugin]") {
+  // The module throws from a node's compile() through its own C++ runtime into ikgraph's.
+  ikg::test::TempDir dir;
+  ikg::test::write_file(dir / "g.json", R"({"ikgraph": 1, "nodes": {
+    "clip": {"type": "SampleClip", "clip": "Walk"},
+    "boom": {"type": "ThrowOnCompile"},
+    "left": {"type": "TwoBoneIK", "pose": "@clip", "tip": "foot_l", "alpha": "@boom.value",
+             "target": [0.1, 0.25, 0.2]},
+    "out": {"type": "OutputPose", "pose": "@left"}}})");
+  const std::string plugin =
+      " --plugin " + quoted(fs::path(IKG_FIXTURE_BAD_PLUGINS_DIR) / "Throwing");
+  for (const std::string& command :
+       {"graph check " + quoted(dir / "g.json") + " --input " +
+            quoted(ikg::test::sample_character()),
+        "bake " + quoted(dir / "g.json") + " --input " + quoted(ikg::test::sample_character()) +
+            " --output " + quoted(dir / "out.glb")}) {
+    INFO(command);
+    const auto r = run_ikgraph(command + plugin);
+    CHECK(r.exit_code == 1);
+    CHECK(r.err == "ikgraph: internal error: ThrowOnCompile: thrown in the module\n");
+    CHECK_FALSE(fs::exists(dir / "out.glb"));
+  }
+}
+
 namespace {
 
 // "PASS" or "FAIL" for expectation k of a spec, from `ikgraph test` output ("" when absent).
