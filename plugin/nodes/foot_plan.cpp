@@ -158,7 +158,7 @@ Result<FootPlan> plan_feet(const Skeleton& skeleton, const Clip& clip, std::span
   const float period = plan.period;
   const bool looping = plan.looping;
   for (const GivenContact& g : given) {
-    PlannedContact c{.start = g.start, .end = g.end};
+    PlannedContact c{.start = g.start, .end = g.end, .written_start = g.start};
     // A contact written while the source foot still swings (no source contact holds its start)
     // is held from where the source foot first lands inside it. Brought to a stop earlier, in
     // the ease-in, a foot swinging at up to 2.5 m/s popped the knee (the walker's right foot

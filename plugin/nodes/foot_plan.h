@@ -47,6 +47,9 @@ struct PlannedContact {
   // where the source foot lands in it (plan_feet).
   float start = 0.0f;
   float end = 0.0f;  // < start: wraps over the seam of a looping clip
+  // The start written in the graph (its contacts), which `start` is later than when the contact
+  // is held from the landing; -1 for a detected contact.
+  float written_start = -1.0f;
   float ease_in = 0.0f;
   float ease_out = 0.0f;
   // The planted position in the ground frame (the source's model space moving with the ground:

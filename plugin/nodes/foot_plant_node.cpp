@@ -46,6 +46,7 @@ struct FootPlantState final : NodeState {
   std::vector<Vec3> target;
   std::vector<float> weight;
   std::vector<std::uint8_t> planted;
+  std::vector<float> written_start;  // the planted contact's written start, -1: none
   std::vector<Vec3> normal;
   std::vector<float> guard_lift;  // how far the last guard lifted each foot this frame
 };
@@ -75,6 +76,12 @@ std::vector<PinDesc> foot_outputs() {
                    .type = PinType::vec3,
                    .units = "1",
                    .doc = "the ground normal below it (for FullBodyIK's align_to_k)"});
+    out.push_back({.name = "written_start_" + n,
+                   .type = PinType::float_,
+                   .units = "s",
+                   .doc = "while it is planted in a contact written in the graph: the start "
+                          "written (the contact is held from the source's landing when that is "
+                          "later); -1 otherwise"});
   }
   return out;
 }
@@ -254,6 +261,7 @@ class FootPlantNode final : public SkeletalControl {
     s->target.assign(n, Vec3::Zero());
     s->weight.assign(n, 0.0f);
     s->planted.assign(n, 0);
+    s->written_start.assign(n, -1.0f);
     s->normal.assign(n, Vec3::UnitY());
     s->guard_lift.assign(n, 0.0f);
     s->job.tip_rotation = TipRotation::match_target;
@@ -271,6 +279,7 @@ class FootPlantNode final : public SkeletalControl {
       weight_out_[k] = ctx.output<PinType::float_>("weight_" + n);
       target_out_[k] = ctx.output<PinType::vec3>("target_" + n);
       normal_out_[k] = ctx.output<PinType::vec3>("normal_" + n);
+      written_start_out_[k] = ctx.output<PinType::float_>("written_start_" + n);
     }
     planted_out_ = ctx.output<PinType::int_>("planted_feet");
     pelvis_out_ = ctx.output<PinType::float_>("pelvis_offset");
@@ -442,6 +451,7 @@ class FootPlantNode final : public SkeletalControl {
       ctx.set(weight_out_[k], have ? s.weight[static_cast<std::size_t>(k)] : 0.0f);
       ctx.set(target_out_[k], have ? s.target[static_cast<std::size_t>(k)] : Vec3(Vec3::Zero()));
       ctx.set(normal_out_[k], have ? s.normal[static_cast<std::size_t>(k)] : Vec3(Vec3::UnitY()));
+      ctx.set(written_start_out_[k], have ? s.written_start[static_cast<std::size_t>(k)] : -1.0f);
     }
     ctx.set(planted_out_, placed.planted);
     ctx.set(pelvis_out_, pelvis_offset);
@@ -457,6 +467,7 @@ class FootPlantNode final : public SkeletalControl {
       ctx.set(weight_out_[k], 0.0f);
       ctx.set(target_out_[k], Vec3(Vec3::Zero()));
       ctx.set(normal_out_[k], Vec3(Vec3::UnitY()));
+      ctx.set(written_start_out_[k], -1.0f);
     }
     ctx.set(planted_out_, 0);
     ctx.set(pelvis_out_, 0.0f);
@@ -566,6 +577,10 @@ class FootPlantNode final : public SkeletalControl {
       s.target[k] = target + (position(leg.ankle) - source);
       s.weight[k] = at.weight;
       s.planted[k] = at.planted ? 1 : 0;
+      s.written_start[k] =
+          at.planted && at.contact >= 0
+              ? plan_.contacts[k][static_cast<std::size_t>(at.contact)].written_start
+              : -1.0f;
       s.normal[k] = normal;
       placed.planted += at.planted ? 1 : 0;
       placed.lowest_lift = k == 0 ? lift : std::min(placed.lowest_lift, lift);
@@ -791,6 +806,7 @@ class FootPlantNode final : public SkeletalControl {
 
   Input<PinType::float_> align_weight_;
   Output<PinType::bool_> contact_out_[reported_feet];
+  Output<PinType::float_> written_start_out_[reported_feet];
   Output<PinType::float_> weight_out_[reported_feet];
   Output<PinType::vec3> target_out_[reported_feet];
   Output<PinType::vec3> normal_out_[reported_feet];

@@ -418,10 +418,20 @@ TEST_CASE(
         test::compile_ok(graph_text("", written(1)), s, w.clips, ik_registry());
     const BakeResult out = bake_graph(g);
     const auto& contact = trace(out, g, "contact_2").values;
+    // written_start_k says what was written while the foot is planted in it, and -1 elsewhere
+    // and for the left foot's detected contacts.
+    const auto& written_start = trace(out, g, "written_start_2").values;
+    const auto& left_written = trace(out, g, "written_start_1").values;
     for (std::size_t f = 0; f < out.clip.times.size(); ++f) {
       const float t = out.clip.times[f];
+      CHECK(left_written[f] == -1.0f);
       if (std::abs(t - 1.1f) < 1e-4f) continue;
       CHECK((contact[f] != 0.0f) == (t >= landed - 1e-5f && t < 1.1f));
+      // (The graph writes the start with six decimals.)
+      if (contact[f] != 0.0f)
+        CHECK(written_start[f] == Approx(start).margin(1e-6));
+      else
+        CHECK(written_start[f] == -1.0f);
     }
     model_at(s, out.clip, static_cast<std::size_t>(landing), model);
     CHECK((test::position(model[ankle]) - landing_point).norm() <= 1e-3f);

@@ -437,6 +437,46 @@ TEST_CASE("html report: plots, shaded contacts and a filmstrip, self-contained a
   CHECK(page.find("nan") == std::string::npos);
 }
 
+TEST_CASE("bake --report keeps a written contact's start and says where it is held from",
+          "[tools][quality][cli]") {
+  // The walker's right foot lands at 0.6 s: written from 0.53 s, FootPlant holds it from 0.6 s.
+  ikg::test::TempDir dir;
+  const auto bake = [&](const std::string& start, const std::string& tag) {
+    auto graph = nlohmann::json::parse(
+        ikg::test::read_file(fs::path(IKG_SOURCE_DIR) / "samples/graphs/walker_foot_plant.json"));
+    graph["nodes"]["plant"]["contacts"] =
+        nlohmann::json::parse(R"([{"foot": 1, "start": )" + start + R"(, "end": 1.1}])");
+    ikg::test::write_file(dir / (tag + ".json"), graph.dump());
+    return run_ikgraph("bake " + shell_quoted(dir / (tag + ".json")) + " --input " +
+                       shell_quoted(ikg::test::sample_character()) + " --output " +
+                       shell_quoted(dir / (tag + ".glb")) + " --report " +
+                       shell_quoted(dir / (tag + ".report.json")));
+  };
+  for (const std::string start : {"0.53", "0.6"}) {
+    INFO("written from " << start);
+    const auto r = bake(start, "g" + start.substr(2));
+    INFO(r.out << r.err);
+    REQUIRE(r.exit_code == 0);
+    const auto q = nlohmann::json::parse(ikg::test::read_file(
+        dir / ("g" + start.substr(2) + ".report.json")))["clips"][0]["quality"];
+    int written = 0;
+    for (const auto& c : q["contacts"]) {
+      if (!c.contains("written_start")) {
+        CHECK(c["foot"] == "foot_l");  // detected, not written
+        continue;
+      }
+      ++written;
+      CHECK(c["foot"] == "foot_r");
+      CHECK(c["written_start"].get<double>() == Approx(std::stod(start)).margin(1e-6));
+      CHECK(c["held_from"].get<double>() == Approx(0.6).margin(1e-4));
+    }
+    CHECK(written == 1);
+    const std::string line =
+        "  written contacts held from where the source foot lands: foot_r 0.530 -> 0.600 s\n";
+    CHECK((r.out.find(line) != std::string::npos) == (start == "0.53"));
+  }
+}
+
 TEST_CASE("bake --report and --html measure the walker before and after", "[tools][quality][cli]") {
   ikg::test::TempDir dir;
   const auto input = ikg::test::sample_character();

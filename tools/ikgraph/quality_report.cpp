@@ -412,6 +412,22 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
   if (traced) {
     for (int k = 0; k < feet_count; ++k) {
       auto c = runs(*contact_traces[k], k, frames, r.looping);
+      const OutputTrace* written =
+          trace_of(in, plant_index, "written_start_" + std::to_string(k + 1));
+      for (const DetectedContact& d : c) {
+        QualityReport::ContactStart start;
+        start.time = in.times[static_cast<std::size_t>(d.first)];
+        if (written && written->width == 1)
+          start.written = written->values[static_cast<std::size_t>(d.first)];
+        // Held from a later frame than the first at or after the written start; in a loop the
+        // landing may lie past the seam, one period on. The first frame has none before it.
+        float after = start.time - start.written;
+        if (after < 0.0f && r.looping) after += in.times.back() - in.times.front();
+        const float step =
+            d.first > 0 ? start.time - in.times[static_cast<std::size_t>(d.first - 1)] : 0.0f;
+        start.later = start.written >= 0.0f && d.first > 0 && after > step;
+        r.starts.push_back(start);
+      }
       r.contacts.insert(r.contacts.end(), c.begin(), c.end());
     }
     r.contacts_from = plant_name + " contact_k";
@@ -421,6 +437,8 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
     auto c = detect_foot_contacts(detect);
     if (!c) return c.error();
     r.contacts = std::move(*c);
+    for (const DetectedContact& d : r.contacts)
+      r.starts.push_back({.time = in.times[static_cast<std::size_t>(d.first)]});
     r.contacts_from = "detected on the source";
   } else {
     r.contacts_from = "no feet";
@@ -615,13 +633,19 @@ ojson quality_json(const QualityReport& r, const Skeleton& s, const ReportUnits&
   for (std::size_t i = 0; i < r.source.contacts.size() && i < r.baked.contacts.size(); ++i) {
     const ContactMetrics& a = r.source.contacts[i];
     const ContactMetrics& b = r.baked.contacts[i];
-    contacts.push_back({{"foot", joint_name(s, r.feet[a.foot].ankle)},
-                        {"first", a.first},
-                        {"last", a.last},
-                        {"source_skate", a.skate},
-                        {"baked_skate", b.skate},
-                        {"source_float", a.max_float},
-                        {"baked_float", b.max_float}});
+    ojson contact = {{"foot", joint_name(s, r.feet[a.foot].ankle)},
+                     {"first", a.first},
+                     {"last", a.last},
+                     {"source_skate", a.skate},
+                     {"baked_skate", b.skate},
+                     {"source_float", a.max_float},
+                     {"baked_float", b.max_float}};
+    // Written in the graph: what was written, and when the foot is held from.
+    if (i < r.starts.size() && r.starts[i].written >= 0.0f) {
+      contact["written_start"] = r.starts[i].written;
+      contact["held_from"] = r.starts[i].time;
+    }
+    contacts.push_back(std::move(contact));
   }
   j["contacts"] = std::move(contacts);
   j["source"] = metrics_json(r.source, s);
@@ -647,6 +671,14 @@ std::string quality_table(const QualityReport& r, const Skeleton& s, const Repor
                      " units at rest, too large for metres (--units gives the unit)\n";
   else if (units.unit != "m")
     out += "  the model in " + units.unit + " (--units " + units.unit + "): lengths shown in mm\n";
+  std::string later;
+  for (std::size_t i = 0; i < r.starts.size() && i < r.contacts.size(); ++i)
+    if (r.starts[i].later)
+      later += (later.empty() ? "" : ", ") + s.names[r.feet[r.contacts[i].foot].ankle] + " " +
+               format("%.3f", r.starts[i].written) + " -> " + format("%.3f", r.starts[i].time) +
+               " s";
+  if (!later.empty())
+    out += "  written contacts held from where the source foot lands: " + later + "\n";
   char line[160];
   std::snprintf(line, sizeof line, "  %-30s %16s %16s\n", "metric", "source", "baked");
   out += line;

@@ -66,6 +66,14 @@ struct QualityReport {
   std::string ground_from;    // the surface's node, the FootPlant's plane, or y = 0
   std::vector<ReportFoot> feet;
   std::vector<DetectedContact> contacts;  // a wrapping contact has last < first
+  // Per contact, how it starts (clip seconds). A contact written in the graph begins later than
+  // written where the source foot lands later (FootPlant holds it from the landing).
+  struct ContactStart {
+    float time = 0.0f;      // its first frame's
+    float written = -1.0f;  // FootPlant's written_start_k there; -1: not written
+    bool later = false;     // written, and it begins more than a frame after the written start
+  };
+  std::vector<ContactStart> starts;
   bool looping = false;
   MetricsGround source_ground, baked_ground;  // the same plane; velocities per clip
   // The surface heights were measured against (a copy), or none: the plane of source_ground.
