@@ -806,10 +806,10 @@ class FootPlantNode final : public SkeletalControl {
 
   Input<PinType::float_> align_weight_;
   Output<PinType::bool_> contact_out_[reported_feet];
-  Output<PinType::float_> written_start_out_[reported_feet];
   Output<PinType::float_> weight_out_[reported_feet];
   Output<PinType::vec3> target_out_[reported_feet];
   Output<PinType::vec3> normal_out_[reported_feet];
+  Output<PinType::float_> written_start_out_[reported_feet];
   Output<PinType::int_> planted_out_;
   Output<PinType::float_> pelvis_out_;
   Output<PinType::vec3> ground_velocity_out_;

@@ -423,9 +423,8 @@ Result<QualityReport> compute_quality_report(const QualityInput& in) {
         // landing may lie past the seam, one period on. The first frame has none before it.
         float after = start.time - start.written;
         if (after < 0.0f && r.looping) after += in.times.back() - in.times.front();
-        const float step =
-            d.first > 0 ? start.time - in.times[static_cast<std::size_t>(d.first - 1)] : 0.0f;
-        start.later = start.written >= 0.0f && d.first > 0 && after > step;
+        start.later = start.written >= 0.0f && d.first > 0 &&
+                      after > start.time - in.times[static_cast<std::size_t>(d.first - 1)];
         r.starts.push_back(start);
       }
       r.contacts.insert(r.contacts.end(), c.begin(), c.end());
