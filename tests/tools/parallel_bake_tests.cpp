@@ -227,6 +227,41 @@ TEST_CASE("bake with several failing inputs names the first in input order, for 
     }
 }
 
+TEST_CASE("bake with a plugin that fails names the plugin first, however far the inputs loaded",
+          "[tools][cli][bake][parallel][plugin]") {
+  // While one thread loads the plugins the others load inputs ahead, the first of them bad; the
+  // plugin's error still comes first, the same for any --jobs, and nothing is written.
+  ikg::test::TempDir dir;
+  const fs::path walker = ikg::test::sample_character();
+  for (const char* sub : {"in", "out"}) fs::create_directories(dir / sub);
+  std::string inputs;
+  for (int k = 0; k < 8; ++k) {
+    const fs::path p = dir / "in" / ("walk" + std::to_string(k) + ".glb");
+    if (k == 0) {
+      std::ofstream bad(p, std::ios::binary);
+      bad << "not a glTF";
+    } else {
+      fs::copy_file(walker, p);
+    }
+    inputs += " --input " + shell_quoted(p);
+  }
+  ikg::test::write_file(dir / "bad.plugin.json", "{\"FileVersion\": 1, \"Name\": \"Bad\"");
+  std::string first_error;
+  for (int jobs : {1, 2, 3}) {
+    CAPTURE(jobs);
+    const auto r = run_ikgraph(
+        "bake " + shell_quoted(identity) + inputs + " --output-dir " + shell_quoted(dir / "out") +
+        " --plugin " + shell_quoted(dir / "bad.plugin.json") + " --jobs " + std::to_string(jobs));
+    CHECK(r.exit_code == 2);
+    CHECK(line_count(r.err) == 1);
+    CHECK(r.err.find("bad.plugin.json") != std::string::npos);
+    CHECK(r.out.empty());
+    CHECK(file_count(dir / "out") == 0);
+    if (first_error.empty()) first_error = r.err;
+    CHECK(r.err == first_error);
+  }
+}
+
 TEST_CASE("bake --all-clips --exr: two inputs whose textures would be one file fail with one line",
           "[tools][cli][bake][parallel]") {
   ikg::test::TempDir dir;

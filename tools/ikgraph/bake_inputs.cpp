@@ -103,6 +103,7 @@ struct ClipBake {
 // One input: what it was asked, what it loaded, and what it has to say at the end.
 struct InputBake {
   const BakeCommandOptions* o = nullptr;
+  std::optional<JobFiles> files;  // loaded while the plugins were still loading
   std::unique_ptr<GraphJob> job;
   std::vector<ReportFoot> feet;  // --feet, parsed against the input's skeleton
   ReportUnits units;             // how its quality report shows lengths (--units)
@@ -140,13 +141,29 @@ struct Pipeline {
   }
 };
 
+void load(Pipeline& p, std::size_t i, std::uint64_t order);
 void prepare(Pipeline& p, std::size_t i);
 void bake_clip(Pipeline& p, std::size_t i, std::size_t k);
 void write(Pipeline& p, std::size_t i);
 
-// Loads the input, picks its clips and checks everything that needs its contents (the frame
-// budget, --feet, the texture paths and the files its graph reads); then queues its other clips and
-// bakes the first itself.
+// Loads the input's files; then prepares it, unless the plugins are still loading on another
+// thread: then its preparation is queued, and this thread loads the next input meanwhile instead of
+// waiting (a two-job bake of 16 inputs waited about 1.2 ms of the plugins' 1.7 ms).
+void load(Pipeline& p, std::size_t i, std::uint64_t order) {
+  InputBake& in = p.inputs[i];
+  if (p.skipped(i)) {
+    p.fail(i, Error{"skipped"});
+    ++p.inputs_done;
+    return;
+  }
+  in.files = load_job_files(in.o->graph, in.o->input);
+  if (node_registry_loaded()) return prepare(p, i);
+  p.queue.push(order, [&p, i] { prepare(p, i); });
+}
+
+// Compiles the input's graph, picks its clips and checks everything that needs its contents (the
+// frame budget, --feet, the texture paths and the files its graph reads); then queues its other
+// clips and bakes the first itself.
 void prepare(Pipeline& p, std::size_t i) {
   InputBake& in = p.inputs[i];
   const BakeCommandOptions& o = *in.o;
@@ -155,7 +172,8 @@ void prepare(Pipeline& p, std::size_t i) {
     ++p.inputs_done;
   };
   if (p.skipped(i)) return failed(Error{"skipped"});
-  auto prepared = prepare_graph(o.graph, o.input, o.skin);
+  auto prepared = prepare_graph(std::move(*in.files), o.input, o.skin);
+  in.files.reset();
   if (!prepared) return failed(prepared.error());
   in.job = std::move(*prepared);
   const GraphJob& job = *in.job;
@@ -420,7 +438,8 @@ int bake_inputs(std::span<const BakeCommandOptions> inputs, int threads) {
       if (!f->empty()) claim(p, i, *f);
     if (fs::path(inputs[i].output).extension() == ".gltf")
       claim(p, i, fs::path(inputs[i].output).replace_extension(".bin"));
-    p.queue.push(i > ahead ? i - ahead : 0, [&p, i] { prepare(p, i); });
+    const std::uint64_t order = i > ahead ? i - ahead : 0;
+    p.queue.push(order, [&p, i, order] { load(p, i, order); });
   }
 
   ProgressBar bar;

@@ -1,19 +1,32 @@
 #include "graph_job.h"
 
+#include <atomic>
 #include <nlohmann/json.hpp>
 #include <optional>
 
 namespace ikg::cli {
 
+JobFiles load_job_files(const std::filesystem::path& graph_path,
+                        const std::filesystem::path& input) {
+  auto graph_file = load_graph(graph_path);
+  auto document = graph_file ? load_gltf(input) : Result<GltfDocument>(graph_file.error());
+  return JobFiles{std::move(graph_file), std::move(document)};
+}
+
 Result<std::unique_ptr<GraphJob>> prepare_graph(const std::filesystem::path& graph_path,
                                                 const std::filesystem::path& input,
                                                 const std::string& skin) {
-  // The files first: another thread may still be loading the plugins. A plugin that failed to
-  // load is still the error reported first.
-  auto graph_file = load_graph(graph_path);
-  auto loaded = graph_file ? load_gltf(input) : Result<GltfDocument>(graph_file.error());
+  // The files first: another thread may still be loading the plugins.
+  return prepare_graph(load_job_files(graph_path, input), input, skin);
+}
+
+Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::filesystem::path& input,
+                                                const std::string& skin) {
+  // A plugin that failed to load is the error reported first.
   auto registry = node_registry();
   if (!registry) return registry.error();
+  auto& graph_file = files.graph_file;
+  auto& loaded = files.document;
   if (!graph_file) return graph_file.error();
   if (!loaded) return loaded.error();
 
@@ -49,6 +62,14 @@ std::vector<std::filesystem::path>& plugin_paths() {
   return paths;
 }
 
+namespace {
+std::atomic<bool> registry_loaded{false};
+}
+
+bool node_registry_loaded() {
+  return registry_loaded.load(std::memory_order_acquire);
+}
+
 Result<const NodeRegistry*> node_registry() {
   struct Loaded {
     NodeRegistry registry;
@@ -66,6 +87,7 @@ Result<const NodeRegistry*> node_registry() {
       l->plugins = std::move(*found);
     else
       l->error = found.error();
+    registry_loaded.store(true, std::memory_order_release);
     return l;
   }();
   if (loaded->error) return *loaded->error;

@@ -27,11 +27,23 @@ struct GraphJob {
   Result<CompiledGraphPtr> compile_for(int clip) const;
 };
 
+// A job's two files, loaded: what needs no plugins, so a thread can read them while another is
+// still loading the plugins.
+struct JobFiles {
+  Result<GraphFile> graph_file;
+  Result<GltfDocument> document;  // not loaded when the graph file failed
+};
+JobFiles load_job_files(const std::filesystem::path& graph_path,
+                        const std::filesystem::path& input);
+
 // Loads `input`, picks the skeleton (`skin`: name or index, empty for 0), binds its clips and
 // compiles `graph_path` against them. Errors: one line per problem, the file named in each.
 // The job is heap-allocated because the compiled graph points into it.
 Result<std::unique_ptr<GraphJob>> prepare_graph(const std::filesystem::path& graph_path,
                                                 const std::filesystem::path& input,
+                                                const std::string& skin);
+// The same, from files already loaded.
+Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::filesystem::path& input,
                                                 const std::string& skin);
 
 // The files a graph reads by name (a heightfield, say): its string parameters that name an existing
@@ -45,5 +57,7 @@ std::vector<std::filesystem::path>& plugin_paths();
 // The registry commands compile with: the core nodes, then every plugin found beside the
 // executable, on IKGRAPH_PLUGIN_PATH and given with --plugin. Loaded once.
 Result<const NodeRegistry*> node_registry();
+// Whether node_registry() has finished loading, so that a call returns without waiting.
+bool node_registry_loaded();
 
 }  // namespace ikg::cli
