@@ -244,11 +244,11 @@ void prepare(Pipeline& p, std::size_t i) {
   in.clips_left = in.clips.size();
   for (std::size_t k = 1; k < in.clips.size(); ++k)
     p.queue.push(i, [&p, i, k] { bake_clip(p, i, k); });
-  // On the thread that loaded the input, so that an input of one clip never changes threads: its
-  // memory is freed into the arena it came from, and the next input on this thread reuses it
-  // (handed across threads, a 16-input bake took 8-10% more CPU time and 9% more page faults;
-  // handing only the write over evens out the threads' ends, yet the two-job bake then took 42.0
-  // against 40.6 ms).
+  // On the thread that compiled the input: its bake, encode and write then allocate and free in
+  // one arena, and the next input on this thread reuses that memory (handed across threads, a
+  // 16-input bake took 8-10% more CPU time and 9% more page faults; handing only the write over
+  // evens out the threads' ends, yet the two-job bake then took 42.0 against 40.6 ms). Only an
+  // input loaded while the plugins were loading was read on another thread.
   bake_clip(p, i, 0);
 }
 
