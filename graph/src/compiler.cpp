@@ -5,12 +5,15 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <utility>
 
+#include "ikg/graph/baker.h"
 #include "ikg/runtime/json_limits.h"
+#include "ikg/runtime/sampling.h"
 #include "suggest.h"
 
 namespace ikg {
@@ -61,6 +64,37 @@ std::string range_text(const PinDesc& pin) {
   std::ostringstream s;
   s << "[" << pin.min << ", " << pin.max << "]";
   return s.str();
+}
+
+// A baked clip as a clip bound to `skeleton`: every joint's translation, rotation and scale keyed
+// at every frame, LINEAR; it spans `source` (its start and end).
+Clip keyed_clip(const BakedClip& baked, const Skeleton& skeleton, const Clip& source,
+                std::string name) {
+  Clip clip;
+  clip.name = std::move(name);
+  clip.timelines.push_back(baked.times);
+  const int joints = skeleton.joint_count();
+  const std::size_t frames = baked.times.size();
+  for (int j = 0; j < joints; ++j)
+    for (const TrackPath path : {TrackPath::translation, TrackPath::rotation, TrackPath::scale}) {
+      Track& track = clip.tracks.emplace_back();
+      track.node = skeleton.gltf_node[j];
+      track.joint = j;
+      track.path = path;
+      track.interpolation = Interpolation::linear;
+      track.values.reserve(frames * track.width());
+      for (std::size_t f = 0; f < frames; ++f) {
+        const Transform& x = baked.frames[f * joints + j];
+        const float* v = path == TrackPath::translation ? x.translation.data()
+                         : path == TrackPath::rotation  ? x.rotation.coeffs().data()
+                                                        : x.scale.data();
+        track.values.insert(track.values.end(), v, v + track.width());
+      }
+    }
+  clip.start = source.start;
+  clip.end = source.end;
+  prepare(clip);
+  return clip;
 }
 
 }  // namespace
@@ -127,6 +161,7 @@ class GraphCompiler {
   void order_and_allocate();
   void compile_nodes(bool slots_valid);
   std::int32_t allocate(PinType type, const PinValue& value);
+  const Clip* incoming_clip(int node, int input, std::string_view field);
 
   const GraphFile& file_;
   const CompileTarget& target_;
@@ -138,6 +173,10 @@ class GraphCompiler {
   int output_node_ = -1;
   ValueStore initial_;
   int pose_count_ = 0;
+  bool slots_valid_ = false;
+  // incoming_clip()'s clips, by the output they were baked from (node, output).
+  std::map<std::pair<int, int>, const Clip*> incoming_by_output_;
+  std::vector<std::unique_ptr<const Clip>> incoming_clips_;
 };
 
 // NodeCompileContext for one node: hands out its slots and bound parameters.
@@ -185,6 +224,11 @@ class GraphCompiler::Binder final : public NodeCompileContext {
   }
   void error(std::string_view field, std::string_view message) override {
     c_.error(node_, field, message);
+  }
+  const Clip* incoming_clip(std::string_view input, std::string_view field) override {
+    const int i = descriptor().find_input(input);
+    assert(i >= 0 && descriptor().inputs[i].type == PinType::pose && "incoming_clip(): no Pose");
+    return i < 0 ? nullptr : c_.incoming_clip(node_, i, field);
   }
 
  protected:
@@ -779,7 +823,63 @@ void GraphCompiler::order_and_allocate() {
   }
 }
 
+const Clip* GraphCompiler::incoming_clip(int node, int input, std::string_view field) {
+  const Field& in = work_[node].inputs[input];
+  if (!slots_valid_ || in.link_node < 0) return nullptr;  // broken links: reported already
+  const auto key = std::pair{in.link_node, in.link_output};
+  if (const auto found = incoming_by_output_.find(key); found != incoming_by_output_.end())
+    return found->second;
+  const int main = target_.main_clip;
+  if (main < 0 || main >= static_cast<int>(target_.clips.size())) {
+    error(node, field, "the target has no clip being baked to take the incoming pose over");
+    return nullptr;
+  }
+  // The nodes the input depends on, in file order, and an OutputPose that reads it: compiled and
+  // baked over the clip as a graph of their own.
+  std::vector<std::uint8_t> needed(work_.size(), 0);
+  std::vector<int> pending{in.link_node};
+  while (!pending.empty()) {
+    const int v = pending.back();
+    pending.pop_back();
+    if (needed[v]) continue;
+    needed[v] = 1;
+    for (const Field& f : work_[v].inputs)
+      if (f.link_node >= 0) pending.push_back(f.link_node);
+  }
+  GraphFile upstream;
+  upstream.name = file_.name;
+  upstream.folder = file_.folder;
+  upstream.version = file_.version;
+  for (std::size_t v = 0; v < work_.size(); ++v)
+    if (needed[v]) upstream.nodes.push_back(file_.nodes[v]);
+  NodeSpec& out = upstream.nodes.emplace_back();
+  out.id = "incoming";
+  while (file_.find(out.id) >= 0) out.id += "_";
+  out.type = "OutputPose";
+  out.fields.push_back(
+      NodeField{"pose",
+                Link{file_.nodes[in.link_node].id,
+                     work_[in.link_node].type->descriptor->outputs[in.link_output].name},
+                ""});
+  auto compiled = compile(upstream, target_, registry_);
+  if (!compiled) {
+    error(node, field, "the nodes before it do not compile, so the pose reaching it is unknown");
+    return nullptr;
+  }
+  const Clip& clip = target_.clips[main];
+  BakeOptions options;
+  options.fps = key_rate(clip);
+  const BakeResult baked = bake(*compiled, clip, options);
+  auto made = std::make_unique<const Clip>(keyed_clip(
+      baked.clip, *target_.skeleton, clip, clip.name + " reaching nodes." + file_.nodes[node].id));
+  const Clip* result = made.get();
+  incoming_clips_.push_back(std::move(made));
+  incoming_by_output_.emplace(key, result);
+  return result;
+}
+
 void GraphCompiler::compile_nodes(bool slots_valid) {
+  slots_valid_ = slots_valid;
   nodes_.resize(work_.size());
   for (std::size_t n = 0; n < work_.size(); ++n) {
     Work& w = work_[n];
@@ -841,6 +941,7 @@ Result<CompiledGraphPtr> GraphCompiler::run() {
   graph->output_pose_slot_ = work_[output_node_].inputs[0].slot;
   graph->initial_ = std::move(initial_);
   graph->pose_count_ = pose_count_;
+  graph->incoming_clips_ = std::move(incoming_clips_);
   return CompiledGraphPtr(std::move(graph));
 }
 

@@ -23,6 +23,7 @@ constexpr int reported_feet = 4;  // feet with their own output pins
 enum OutputMode : std::int32_t { in_place = 0, root_motion = 1 };
 enum Legs : std::int32_t { two_bone = 0, targets_only = 1 };
 enum KneeAxis : std::int32_t { knee_from_clip = 0, knee_incoming = 1 };
+enum PlanFrom : std::int32_t { plan_from_clip = 0, plan_from_incoming = 1 };
 
 // The leg of one foot, bound at compile.
 struct Leg {
@@ -168,6 +169,14 @@ class FootPlantNode final : public SkeletalControl {
                        .doc = "solve each leg with TwoBoneIK, or only compute the targets "
                               "(target_k, weight_k, normal_k) for a FullBodyIK after it",
                        .enum_values = {"two_bone", "targets_only"}},
+                      {.name = "plan_from",
+                       .type = PinType::enum_,
+                       .default_value = std::string("clip"),
+                       .doc = "what the contacts, plants and pelvis drop are planned from: the "
+                              "clip (`clip`, or the one baked), or the pose reaching the node over "
+                              "the whole clip, so that nodes before it that move the legs are "
+                              "followed (`clip` must then be left out)",
+                       .enum_values = {"clip", "incoming"}},
                       {.name = "knee_axis",
                        .type = PinType::enum_,
                        .default_value = std::string("clip"),
@@ -325,7 +334,15 @@ class FootPlantNode final : public SkeletalControl {
                                   std::to_string(k) + "]'s hip \"" + skeleton.names[legs_[k].hip] +
                                   "\"");
 
-    const Clip* clip = compile_plan_clip(ctx);
+    const Clip* clip = nullptr;
+    if (ctx.param<PinType::enum_>("plan_from") == plan_from_incoming) {
+      if (ctx.param_given("clip"))
+        ctx.error("clip", "give either a clip to plan from or plan_from: incoming, not both");
+      else
+        clip = ctx.incoming_clip("pose", "plan_from");
+    } else {
+      clip = compile_plan_clip(ctx);
+    }
     const std::vector<GivenContact> given =
         compile_given_contacts(ctx, static_cast<int>(legs_.size()), clip);
     if (!ok || !clip || !ground) return;

@@ -315,7 +315,7 @@ TEST_CASE("Descriptor JSON and keys are checked, every problem reported", "[plug
         std::vector<std::string>{f + "NodeTypes[1]: must be a string, not 2",
                                  f + "NodeTypes[2]: \"A\" is listed twice"});
   // Several problems at once, in key order.
-  CHECK(errors_of(R"({"FileVersion": 1, "Version": -1, "ApiVersion": 1, "NodeTypes": ["A"]})") ==
+  CHECK(errors_of(R"({"FileVersion": 1, "Version": -1, "ApiVersion": 2, "NodeTypes": ["A"]})") ==
         std::vector<std::string>{f + "Name: missing (a string)", f + "Version: must be >= 0",
                                  f + "Modules: missing (a list of modules)"});
 

@@ -249,6 +249,100 @@ TEST_CASE("FootPlant: the walker's sliding feet stay planted, nothing else chang
             .norm() == 0.0f);
 }
 
+TEST_CASE("FootPlant plan_from incoming follows nodes before it that move the feet",
+          "[plugin][foot_plant]") {
+  // A ModifyBone before FootPlant moves the walker 30 cm sideways. Planned from the clip, the
+  // plants stay where the clip's feet were; planned from the pose reaching the node, the bake is
+  // the unshifted one, shifted.
+  const Walker& w = walker();
+  const Skeleton& s = w.skeleton;
+  const std::string shift =
+      R"("shift": {"type": "ModifyBone", "pose": "@clip", "bone": "root",
+          "translation_mode": "add", "translation": [0.3, 0, 0], "rotation_mode": "ignore"},)";
+  const CompiledGraphPtr plain = test::compile_ok(graph_text("", ""), s, w.clips, ik_registry());
+  const CompiledGraphPtr plain_incoming =
+      test::compile_ok(graph_text("", R"("plan_from": "incoming")"), s, w.clips, ik_registry());
+  const CompiledGraphPtr from_clip =
+      test::compile_ok(graph_text(shift, "", "@shift"), s, w.clips, ik_registry());
+  const CompiledGraphPtr incoming = test::compile_ok(
+      graph_text(shift, R"("plan_from": "incoming")", "@shift"), s, w.clips, ik_registry());
+  const BakeResult base = bake_graph(plain);
+  const BakeResult base_incoming = bake_graph(plain_incoming);
+  const BakeResult shifted_clip = bake_graph(from_clip);
+  const BakeResult shifted = bake_graph(incoming);
+  const std::vector<FootContact> contacts = planted_runs(base, plain);
+  REQUIRE(contacts.size() >= 2);
+  CHECK(planted_runs(shifted, incoming).size() == contacts.size());
+
+  const std::size_t joints = static_cast<std::size_t>(s.joint_count());
+  std::vector<Mat4> a(joints), b(joints), c(joints), d(joints);
+  float worst_incoming = 0.0f, worst_unshifted = 0.0f, least_from_clip = 1e9f;
+  for (const FootContact& contact : contacts)
+    for (int f = contact.first; f <= contact.last; ++f) {
+      const auto frame = static_cast<std::size_t>(f);
+      model_at(s, base.clip, frame, a);
+      model_at(s, shifted.clip, frame, b);
+      model_at(s, shifted_clip.clip, frame, c);
+      model_at(s, base_incoming.clip, frame, d);
+      const int foot = s.find(contact.foot == 0 ? "foot_l" : "foot_r");
+      const Vec3 planted = a[foot].block<3, 1>(0, 3);
+      const Vec3 moved = planted + Vec3(0.3f, 0.0f, 0.0f);
+      worst_incoming = std::max(worst_incoming, (b[foot].block<3, 1>(0, 3) - moved).norm());
+      worst_unshifted = std::max(worst_unshifted, (d[foot].block<3, 1>(0, 3) - planted).norm());
+      least_from_clip = std::min(least_from_clip, (c[foot].block<3, 1>(0, 3) - moved).norm());
+    }
+  INFO("incoming " << worst_incoming << " m, unshifted " << worst_unshifted
+                   << " m, planned from the clip at least " << least_from_clip << " m off");
+  CHECK(worst_incoming <= 1e-4f);
+  CHECK(worst_unshifted == 0.0f);
+  // Nothing before the node: the same plan as from the clip, the same bake bit for bit.
+  bool same = base.clip.frames.size() == base_incoming.clip.frames.size();
+  for (std::size_t k = 0; same && k < base.clip.frames.size(); ++k)
+    same = base.clip.frames[k].translation == base_incoming.clip.frames[k].translation &&
+           base.clip.frames[k].rotation.coeffs() == base_incoming.clip.frames[k].rotation.coeffs();
+  CHECK(same);
+  CHECK(least_from_clip >= 0.25f);  // held where the unshifted clip's feet were
+
+  // And the planted feet of the shifted bake do not skate.
+  const MotionMetrics after = metrics(s, shifted.clip, nullptr, contacts, Vec3::Zero());
+  CHECK(max_contact_skate(after) <= 1e-3f);
+}
+
+TEST_CASE("FootPlant plan_from incoming: one line when it cannot plan from the pose",
+          "[plugin][foot_plant]") {
+  const Walker& w = walker();
+  const auto errors = [&](const std::string& text) {
+    auto g = parse_graph(text, "g.json");
+    REQUIRE(g);
+    CompileTarget target;
+    target.skeleton = &w.skeleton;
+    target.clips = w.clips;
+    auto compiled = compile(*g, target, ik_registry());
+    REQUIRE_FALSE(compiled);
+    return compiled.error().message;
+  };
+  const std::string both = errors(graph_text("", R"("plan_from": "incoming", "clip": "Walk")"));
+  CHECK(both ==
+        "g.json: nodes.plant.clip: give either a clip to plan from or plan_from: "
+        "incoming, not both");
+  // A bone before it that is not in the skeleton: that one line, nothing said of plan_from.
+  const std::string unbound = errors(
+      graph_text(R"("shift": {"type": "ModifyBone", "pose": "@clip", "bone": "no_such_bone"},)",
+                 R"("plan_from": "incoming")", "@shift"));
+  CHECK(unbound.find("g.json: nodes.shift.bone: bone \"no_such_bone\"") == 0);
+  CHECK(std::count(unbound.begin(), unbound.end(), '\n') == 0);
+  // A node before it that fails its own compile: its line, then one on plan_from.
+  const std::string broken = errors(graph_text(
+      R"("ik": {"type": "TwoBoneIK", "pose": "@clip", "root": "foot_l", "mid": "calf_l",
+          "tip": "thigh_l", "target": [0, 0, 0]},)",
+      R"("plan_from": "incoming")", "@ik"));
+  INFO(broken);
+  CHECK(broken.find("g.json: nodes.ik.") == 0);
+  CHECK(broken.find("\ng.json: nodes.plant.plan_from: the nodes before it do not compile, so the "
+                    "pose reaching it is unknown") != std::string::npos);
+  CHECK(broken.find("nodes.plant.plan_from") > broken.rfind("nodes.ik."));
+}
+
 TEST_CASE("FootPlant: an in-place walk, kept in place or turned into root motion",
           "[plugin][foot_plant]") {
   const Walker& w = in_place_walker();

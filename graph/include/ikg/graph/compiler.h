@@ -81,6 +81,8 @@ class CompiledGraph {
   std::int32_t output_pose_slot_ = -1;
   ValueStore initial_;
   int pose_count_ = 0;
+  // Clips made at compile from what reaches a node (NodeCompileContext::incoming_clip).
+  std::vector<std::unique_ptr<const Clip>> incoming_clips_;
 };
 
 using CompiledGraphPtr = std::shared_ptr<const CompiledGraph>;

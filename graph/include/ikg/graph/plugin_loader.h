@@ -14,7 +14,7 @@ namespace ikg {
 // The plugin ABI version of this build. A module is C++ code handed our NodeRegistry,
 // NodeDescriptor and Node types across the entry point, so any change to their layout or virtual
 // functions bumps it; a module built for another version is refused before it touches the registry.
-inline constexpr int plugin_api_version = 1;
+inline constexpr int plugin_api_version = 2;
 
 // The C entry point every plugin module exports (docs/plugins.md):
 //   extern "C" int ikg_register_nodes(ikg::NodeRegistry* registry, int api_version);
