@@ -13,7 +13,6 @@
 
 #include "ikg/graph/baker.h"
 #include "ikg/runtime/json_limits.h"
-#include "ikg/runtime/sampling.h"
 #include "suggest.h"
 
 namespace ikg {
@@ -175,8 +174,7 @@ class GraphCompiler {
   int pose_count_ = 0;
   bool slots_valid_ = false;
   // incoming_clip()'s clips, by the output they were baked from (node, output).
-  std::map<std::pair<int, int>, const Clip*> incoming_by_output_;
-  std::vector<std::unique_ptr<const Clip>> incoming_clips_;
+  std::map<std::pair<int, int>, std::unique_ptr<const Clip>> incoming_;
 };
 
 // NodeCompileContext for one node: hands out its slots and bound parameters.
@@ -827,8 +825,7 @@ const Clip* GraphCompiler::incoming_clip(int node, int input, std::string_view f
   const Field& in = work_[node].inputs[input];
   if (!slots_valid_ || in.link_node < 0) return nullptr;  // broken links: reported already
   const auto key = std::pair{in.link_node, in.link_output};
-  if (const auto found = incoming_by_output_.find(key); found != incoming_by_output_.end())
-    return found->second;
+  if (const auto found = incoming_.find(key); found != incoming_.end()) return found->second.get();
   const int main = target_.main_clip;
   if (main < 0 || main >= static_cast<int>(target_.clips.size())) {
     error(node, field, "the target has no clip being baked to take the incoming pose over");
@@ -870,12 +867,10 @@ const Clip* GraphCompiler::incoming_clip(int node, int input, std::string_view f
   BakeOptions options;
   options.fps = key_rate(clip);
   const BakeResult baked = bake(*compiled, clip, options);
-  auto made = std::make_unique<const Clip>(keyed_clip(
+  auto& made = incoming_[key];
+  made = std::make_unique<const Clip>(keyed_clip(
       baked.clip, *target_.skeleton, clip, clip.name + " reaching nodes." + file_.nodes[node].id));
-  const Clip* result = made.get();
-  incoming_clips_.push_back(std::move(made));
-  incoming_by_output_.emplace(key, result);
-  return result;
+  return made.get();
 }
 
 void GraphCompiler::compile_nodes(bool slots_valid) {
@@ -941,7 +936,7 @@ Result<CompiledGraphPtr> GraphCompiler::run() {
   graph->output_pose_slot_ = work_[output_node_].inputs[0].slot;
   graph->initial_ = std::move(initial_);
   graph->pose_count_ = pose_count_;
-  graph->incoming_clips_ = std::move(incoming_clips_);
+  for (auto& [output, clip] : incoming_) graph->incoming_clips_.push_back(std::move(clip));
   return CompiledGraphPtr(std::move(graph));
 }
 
