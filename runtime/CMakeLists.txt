@@ -7,7 +7,8 @@ add_library(ikg_runtime STATIC
   src/foot_contacts.cpp
   src/forward_kinematics.cpp
   src/ground.cpp
-  src/gltf.cpp
+  src/gltf_export.cpp
+  src/gltf_import.cpp
   src/json_limits.cpp
   src/key_reduction.cpp
   src/large_buffer.cpp
@@ -25,7 +26,7 @@ target_include_directories(ikg_runtime PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(ikg_runtime PUBLIC cxx_std_20)
 target_link_libraries(ikg_runtime PUBLIC Eigen3::Eigen PRIVATE OpenEXR::OpenEXRCore)
-# tinygltf's header only: gltf.cpp compiles its implementation (see there).
+# tinygltf's header only: gltf_import.cpp compiles its implementation (see there).
 target_include_directories(ikg_runtime PRIVATE
   $<TARGET_PROPERTY:TinyGLTF::TinyGLTF,INTERFACE_INCLUDE_DIRECTORIES>)
 
