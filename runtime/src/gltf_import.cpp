@@ -1444,6 +1444,11 @@ Result<int> GltfDocument::find_skeleton(const std::string& name_or_index) const 
   return find_by_name(*this, names, name_or_index, "skin");
 }
 
+Result<int> GltfDocument::choose_skeleton(const std::string& name_or_index) const {
+  if (skeletons.empty()) return Error{path.string() + ": no skins and no animated nodes"};
+  return name_or_index.empty() ? 0 : find_skeleton(name_or_index);
+}
+
 Result<int> GltfDocument::find_clip(const std::string& name_or_index) const {
   std::vector<std::string> names;
   for (const auto& c : clips) names.push_back(c.name);

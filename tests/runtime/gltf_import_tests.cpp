@@ -654,6 +654,40 @@ TEST_CASE("glTF import: without scenes, every parentless node is a root", "[runt
   CHECK(doc->find_skeleton("second").value() == 1);
 }
 
+TEST_CASE("glTF import: choose_skeleton takes a name or index and defaults to the first",
+          "[runtime][gltf]") {
+  ikg::test::TempDir dir;
+  Builder b;
+  b.doc["nodes"].push_back({{"name", "other"}, {"children", {3}}});
+  b.doc["nodes"].push_back({{"name", "other joint"}});
+  b.doc["skins"].push_back({{"joints", {3}}, {"name", "second"}});
+  b.doc["scenes"][0]["nodes"].push_back(2);
+  auto doc = ikg::load_gltf(b.write(dir / "two.gltf"));
+  INFO((doc.ok() ? std::string() : doc.error().message));
+  REQUIRE(doc.ok());
+  REQUIRE(doc->skeletons.size() == 2);
+  CHECK(doc->choose_skeleton("").value() == 0);
+  CHECK(doc->choose_skeleton("second").value() == 1);
+  CHECK(doc->choose_skeleton("1").value() == 1);
+  const auto unknown = doc->choose_skeleton("third");
+  REQUIRE_FALSE(unknown.ok());
+  CHECK(unknown.error().message == doc->find_skeleton("third").error().message);
+
+  Builder none;
+  none.doc.erase("skins");
+  none.doc.erase("animations");
+  auto bare = ikg::load_gltf(none.write(dir / "bare.gltf"));
+  INFO((bare.ok() ? std::string() : bare.error().message));
+  REQUIRE(bare.ok());
+  REQUIRE(bare->skeletons.empty());
+  for (const char* skin : {"", "0"}) {
+    const auto chosen = bare->choose_skeleton(skin);
+    REQUIRE_FALSE(chosen.ok());
+    CHECK(chosen.error().message ==
+          (dir / "bare.gltf").string() + ": no skins and no animated nodes");
+  }
+}
+
 TEST_CASE("glTF import: external buffers with escaped names, sparse accessors", "[runtime][gltf]") {
   ikg::test::TempDir dir;
   Builder b;

@@ -17,11 +17,10 @@ Result<std::unique_ptr<GraphJob>> prepare_graph(const std::filesystem::path& gra
                                                 const std::filesystem::path& input,
                                                 const std::string& skin) {
   // The files first: another thread may still be loading the plugins.
-  return prepare_graph(load_job_files(graph_path, input), input, skin);
+  return prepare_graph(load_job_files(graph_path, input), skin);
 }
 
-Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::filesystem::path& input,
-                                                const std::string& skin) {
+Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::string& skin) {
   // A plugin that failed to load is the error reported first.
   auto registry = node_registry();
   if (!registry) return registry.error();
@@ -32,13 +31,9 @@ Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::files
 
   auto job = std::make_unique<GraphJob>();
   job->document = std::move(*loaded);
-  if (job->document.skeletons.empty())
-    return Error{input.string() + ": no skins and no animated nodes"};
-  if (!skin.empty()) {
-    auto found = job->document.find_skeleton(skin);
-    if (!found) return found.error();
-    job->skeleton = *found;
-  }
+  auto chosen = job->document.choose_skeleton(skin);
+  if (!chosen) return chosen.error();
+  job->skeleton = *chosen;
   for (const Clip& c : job->document.clips) job->clips.push_back(bind(c, job->target_skeleton()));
 
   job->graph_file = std::move(*graph_file);

@@ -43,8 +43,7 @@ Result<std::unique_ptr<GraphJob>> prepare_graph(const std::filesystem::path& gra
                                                 const std::filesystem::path& input,
                                                 const std::string& skin);
 // The same, from files already loaded.
-Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::filesystem::path& input,
-                                                const std::string& skin);
+Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::string& skin);
 
 // The files a graph reads by name (a heightfield, say): its string parameters that name an existing
 // file, resolved as the compiler resolves them, with the element that names each. Commands that

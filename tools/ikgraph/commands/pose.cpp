@@ -29,14 +29,9 @@ int run_pose(const PoseOptions& o) {
   if (!loaded) return fail(loaded.error());
   const GltfDocument& doc = *loaded;
   print_warnings(doc.warnings);
-  if (doc.skeletons.empty()) return fail(Error{o.file + ": no skins and no animated nodes"});
-
-  int skeleton_index = 0;
-  if (!o.skin.empty()) {
-    auto found = doc.find_skeleton(o.skin);
-    if (!found) return fail(found.error());
-    skeleton_index = *found;
-  }
+  auto chosen = doc.choose_skeleton(o.skin);
+  if (!chosen) return fail(chosen.error());
+  const int skeleton_index = *chosen;
   const Skeleton& skeleton = doc.skeletons[skeleton_index];
 
   // Without clips the rest pose is the answer at every time.

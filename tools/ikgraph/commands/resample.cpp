@@ -26,14 +26,9 @@ int run_resample(const ResampleOptions& o) {
   if (!loaded) return fail(loaded.error());
   const GltfDocument& doc = *loaded;
   print_warnings(doc.warnings);
-  if (doc.skeletons.empty()) return fail(Error{o.file + ": no skins and no animated nodes"});
-
-  int skeleton_index = 0;
-  if (!o.skin.empty()) {
-    auto found = doc.find_skeleton(o.skin);
-    if (!found) return fail(found.error());
-    skeleton_index = *found;
-  }
+  auto chosen = doc.choose_skeleton(o.skin);
+  if (!chosen) return fail(chosen.error());
+  const int skeleton_index = *chosen;
   std::vector<int> clip_indices;
   if (!o.clip.empty()) {
     auto found = doc.find_clip(o.clip);

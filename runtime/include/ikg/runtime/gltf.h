@@ -31,6 +31,9 @@ struct GltfDocument {
   // available ones.
   Result<int> find_skeleton(const std::string& name_or_index) const;
   Result<int> find_clip(const std::string& name_or_index) const;
+  // The skeleton a command works on: find_skeleton(name_or_index), or the first when it is empty;
+  // "<file>: no skins and no animated nodes" when the document has none.
+  Result<int> choose_skeleton(const std::string& name_or_index) const;
 };
 
 // Reads and checks a .gltf (external .bin, data: URIs) or .glb file. Every inconsistency is an
