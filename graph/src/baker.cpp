@@ -1,6 +1,9 @@
 #include "ikg/graph/baker.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 
 #include "ikg/graph/evaluator.h"
 #include "ikg/runtime/sampling.h"
@@ -102,6 +105,17 @@ BakeResult bake(const CompiledGraphPtr& graph, const Clip& clip, const BakeOptio
   const auto diagnostics = instance.diagnostics();
   result.nodes.assign(diagnostics.begin(), diagnostics.end());
   return result;
+}
+
+std::optional<std::string> bake_too_large(const Clip& clip, float fps, int joints) {
+  constexpr double max_transforms = double(1 << 26);
+  const double frames = std::floor(static_cast<double>(clip.end) * fps) + 2.0;
+  if (frames * std::max(joints, 1) <= max_transforms) return std::nullopt;
+  char text[160];
+  std::snprintf(text, sizeof text,
+                "%g s at %g fps is %.4g frames of %d joints, more than a bake holds",
+                static_cast<double>(clip.end), static_cast<double>(fps), frames, joints);
+  return std::string(text);
 }
 
 }  // namespace ikg

@@ -864,8 +864,16 @@ const Clip* GraphCompiler::incoming_clip(int node, int input, std::string_view f
     return nullptr;
   }
   const Clip& clip = target_.clips[main];
+  // At the frames the graph itself will be baked at: the plan then sees, at each of them, the pose
+  // the node will receive, also when the nodes before it are not linear in their input or carry
+  // state from frame to frame.
   BakeOptions options;
-  options.fps = key_rate(clip);
+  options.fps = target_.fps > 0.0f ? target_.fps : key_rate(clip);
+  if (auto why = bake_too_large(clip, options.fps, target_.skeleton->joint_count())) {
+    error(node, field,
+          "the pose reaching it cannot be baked over clip \"" + clip.name + "\": " + *why);
+    return nullptr;
+  }
   const BakeResult baked = bake(*compiled, clip, options);
   auto& made = incoming_[key];
   made = std::make_unique<const Clip>(keyed_clip(

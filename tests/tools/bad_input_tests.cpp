@@ -236,6 +236,41 @@ TEST_CASE("a clip too long for memory at the asked rate is refused before it is 
   CHECK_FALSE(fs::exists(dir / "b.glb"));
 }
 
+TEST_CASE("planning from the incoming pose at a rate too high for the clip is refused at compile",
+          "[tools][cli][bake]") {
+  ikg::test::TempDir dir;
+  // A leg whose pelvis turns over two keys 1e7 s apart: two frames at its key rate, 3e8 at 30 fps,
+  // which FootPlant's plan_from: incoming would bake at compile, before the bake's own check.
+  ikg::test::write_file(dir / "long.gltf", R"({"asset": {"version": "2.0"}, "scene": 0,
+    "scenes": [{"nodes": [0]}],
+    "nodes": [{"name": "pelvis", "children": [1]},
+              {"name": "thigh", "translation": [0.1, 0, 0], "children": [2]},
+              {"name": "shin", "translation": [0, -0.4, 0], "children": [3]},
+              {"name": "foot", "translation": [0, -0.4, 0.05]}],
+    "skins": [{"joints": [0, 1, 2, 3]}],
+    "buffers": [{"byteLength": 40,
+      "uri": "data:application/octet-stream;base64,AAAAAICWGEsAAAAAAAAAAAAAAAAAAIA/AAAAAAAAAAAAAAAAAACAPw=="}],
+    "bufferViews": [{"buffer": 0, "byteLength": 8}, {"buffer": 0, "byteOffset": 8, "byteLength": 32}],
+    "accessors": [
+      {"bufferView": 0, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [1e7]},
+      {"bufferView": 1, "componentType": 5126, "count": 2, "type": "VEC4"}],
+    "animations": [{"name": "Long", "samplers": [{"input": 0, "output": 1}],
+                    "channels": [{"sampler": 0, "target": {"node": 0, "path": "rotation"}}]}]})");
+  ikg::test::write_file(dir / "g.json", R"({"ikgraph": 1, "nodes": {
+    "clip": {"type": "SampleClip"},
+    "plant": {"type": "FootPlant", "pose": "@clip", "feet": [{"bone": "foot"}],
+              "legs": "two_bone", "plan_from": "incoming"},
+    "out": {"type": "OutputPose", "pose": "@plant"}}})");
+  const std::string bake =
+      "bake " + quoted(dir / "g.json") + " --input " + quoted(dir / "long.gltf");
+  REQUIRE(run_ikgraph(bake + " --output " + quoted(dir / "ok.glb")).exit_code == 0);
+  const auto r = run_ikgraph(bake + " --output " + quoted(dir / "b.glb") + " --fps 30");
+  check_rejected(r,
+                 "g.json: nodes.plant.plan_from: the pose reaching it cannot be baked over clip "
+                 "\"Long\": 1e+07 s at 30 fps is 3e+08 frames of 4 joints");
+  CHECK_FALSE(fs::exists(dir / "b.glb"));
+}
+
 TEST_CASE("ikgraph test: a number beyond float, or a negative distance, is bad input",
           "[tools][cli]") {
   // 1e39 is a finite double but an infinite float: the position was read as infinity, the check

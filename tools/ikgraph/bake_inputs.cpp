@@ -172,7 +172,7 @@ void prepare(Pipeline& p, std::size_t i) {
     ++p.inputs_done;
   };
   if (p.skipped(i)) return failed(Error{"skipped"});
-  auto prepared = prepare_graph(std::move(*in.files), o.skin);
+  auto prepared = prepare_graph(std::move(*in.files), o.skin, o.fps);
   in.files.reset();
   if (!prepared) return failed(prepared.error());
   in.job = std::move(*prepared);

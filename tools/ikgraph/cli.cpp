@@ -1,12 +1,12 @@
 #include "cli.h"
 
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <mutex>
 
+#include "ikg/graph/baker.h"
 #include "ikg/runtime/atomic_file.h"
 
 namespace ikg::cli {
@@ -28,14 +28,9 @@ void print_warnings(const std::vector<std::string>& warnings) {
 }
 
 Status check_frame_budget(const std::string& file, const Clip& clip, float fps, int joints) {
-  constexpr double max_transforms = double(1 << 26);
-  const double frames = std::floor(static_cast<double>(clip.end) * fps) + 2.0;
-  if (frames * std::max(joints, 1) <= max_transforms) return Ok{};
-  char text[160];
-  std::snprintf(text, sizeof text,
-                "%g s at %g fps is %.4g frames of %d joints, more than a bake holds",
-                static_cast<double>(clip.end), static_cast<double>(fps), frames, joints);
-  return Error{file + ": clip \"" + clip.name + "\": " + text};
+  if (auto why = bake_too_large(clip, fps, joints))
+    return Error{file + ": clip \"" + clip.name + "\": " + *why};
+  return Ok{};
 }
 
 Status check_fps(const char* option, float fps) {

@@ -15,12 +15,13 @@ JobFiles load_job_files(const std::filesystem::path& graph_path,
 
 Result<std::unique_ptr<GraphJob>> prepare_graph(const std::filesystem::path& graph_path,
                                                 const std::filesystem::path& input,
-                                                const std::string& skin) {
+                                                const std::string& skin, float fps) {
   // The files first: another thread may still be loading the plugins.
-  return prepare_graph(load_job_files(graph_path, input), skin);
+  return prepare_graph(load_job_files(graph_path, input), skin, fps);
 }
 
-Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::string& skin) {
+Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::string& skin,
+                                                float fps) {
   // A plugin that failed to load is the error reported first.
   auto registry = node_registry();
   if (!registry) return registry.error();
@@ -38,6 +39,7 @@ Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::strin
 
   job->graph_file = std::move(*graph_file);
   job->registry = *registry;
+  job->fps = fps;
   auto compiled = job->compile_for(0);
   if (!compiled) return compiled.error();
   job->graph = std::move(*compiled);
@@ -49,6 +51,7 @@ Result<CompiledGraphPtr> GraphJob::compile_for(int clip) const {
   target.skeleton = &target_skeleton();
   target.clips = clips;
   target.main_clip = clip;
+  target.fps = fps;
   return compile(graph_file, target, *registry);
 }
 

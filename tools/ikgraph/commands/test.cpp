@@ -257,7 +257,7 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
 
   auto prepared = prepare_graph(*graph, *input, string_field("skin"));
   if (!prepared) return fail(prepared.error()), false;
-  const GraphJob& job = **prepared;
+  GraphJob& job = **prepared;
   if (job.clips.empty()) return fail(Error{input->string() + ": no clips"}), false;
   int clip_index = 0;
   if (!string_field("clip").empty()) {
@@ -276,6 +276,7 @@ bool run_spec(const Spec& spec, const TestOptions& o, Tally& tally, std::string&
     if (!fps) return fail(fps.error()), false;
     if (Status ok = check_fps(where.c_str(), *fps); !ok) return fail(ok.error()), false;
     options.fps = *fps;
+    job.fps = *fps;  // what nodes plan from the pose reaching them is baked at it too
   }
   if (Status fits = check_frame_budget(input->string(), clip,
                                        options.fps > 0.0f ? options.fps : key_rate(clip),

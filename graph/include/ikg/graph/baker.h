@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -48,5 +49,10 @@ struct BakeResult {
 // the root travels away) and is kept. A graph with a node that travels() (it turns an in-place
 // loop into root motion) is treated as a travelling source.
 BakeResult bake(const CompiledGraphPtr& graph, const Clip& clip, const BakeOptions& options);
+
+// Why a bake of `clip` at `fps` over `joints` joints would hold more than 2^26 transforms (2.7 GB
+// of frames, where a clip's length or a rate is a mistake rather than a request): "<end> s at
+// <fps> fps is <n> frames of <joints> joints, more than a bake holds"; nullopt when it fits.
+std::optional<std::string> bake_too_large(const Clip& clip, float fps, int joints);
 
 }  // namespace ikg

@@ -24,6 +24,9 @@ struct CompileTarget {
   // The clip a SampleClip without a "clip" parameter samples: the one being baked or tested, so
   // that one graph serves every clip of a file (`bake --all-clips`). An index into clips.
   int main_clip = 0;
+  // The rate main_clip will be evaluated at (bake --fps), for what nodes plan at compile from the
+  // pose reaching them (NodeCompileContext::incoming_clip); 0: main_clip's key rate, as a bake.
+  float fps = 0.0f;
 };
 
 // Where one input of a compiled node reads from.

@@ -200,7 +200,8 @@ class NodeCompileContext {
   virtual void error(std::string_view field, std::string_view message) = 0;
 
   // What reaches the Pose input `input` over the whole clip being baked, as a clip bound to the
-  // skeleton: the nodes before this one, baked at the clip's key rate (LINEAR keys). For nodes
+  // skeleton: the nodes before this one, baked at the frames the graph will be (CompileTarget::fps,
+  // else the clip's key rate), as LINEAR keys. For nodes
   // that plan from the pose they receive rather than from the source clip (FootPlant's
   // `plan_from: incoming`). Computed once per input and kept as long as the compiled graph.
   // nullptr, after reporting why on `field`, when there is no clip being baked or the nodes before
