@@ -239,8 +239,9 @@ TEST_CASE("a clip too long for memory at the asked rate is refused before it is 
 TEST_CASE("planning from the incoming pose at a rate too high for the clip is refused at compile",
           "[tools][cli][bake]") {
   ikg::test::TempDir dir;
-  // A leg whose pelvis turns over two keys 1e7 s apart: two frames at its key rate, 3e8 at 30 fps,
-  // which FootPlant's plan_from: incoming would bake at compile, before the bake's own check.
+  // A leg whose pelvis turns over two keys 1e7 s apart ("Long"): two frames at its key rate, 3e8 at
+  // 30 fps, which FootPlant's plan_from: incoming would bake at compile, before the bake's own
+  // check. "Short" is the same over one second.
   ikg::test::write_file(dir / "long.gltf", R"({"asset": {"version": "2.0"}, "scene": 0,
     "scenes": [{"nodes": [0]}],
     "nodes": [{"name": "pelvis", "children": [1]},
@@ -248,13 +249,17 @@ TEST_CASE("planning from the incoming pose at a rate too high for the clip is re
               {"name": "shin", "translation": [0, -0.4, 0], "children": [3]},
               {"name": "foot", "translation": [0, -0.4, 0.05]}],
     "skins": [{"joints": [0, 1, 2, 3]}],
-    "buffers": [{"byteLength": 40,
-      "uri": "data:application/octet-stream;base64,AAAAAICWGEsAAAAAAAAAAAAAAAAAAIA/AAAAAAAAAAAAAAAAAACAPw=="}],
-    "bufferViews": [{"buffer": 0, "byteLength": 8}, {"buffer": 0, "byteOffset": 8, "byteLength": 32}],
+    "buffers": [{"byteLength": 48,
+      "uri": "data:application/octet-stream;base64,AAAAAICWGEsAAAAAAAAAAAAAAAAAAIA/AAAAAAAAAAAAAAAAAACAPwAAAAAAAIA/"}],
+    "bufferViews": [{"buffer": 0, "byteLength": 8}, {"buffer": 0, "byteOffset": 8, "byteLength": 32},
+                    {"buffer": 0, "byteOffset": 40, "byteLength": 8}],
     "accessors": [
       {"bufferView": 0, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [1e7]},
-      {"bufferView": 1, "componentType": 5126, "count": 2, "type": "VEC4"}],
+      {"bufferView": 1, "componentType": 5126, "count": 2, "type": "VEC4"},
+      {"bufferView": 2, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [1]}],
     "animations": [{"name": "Long", "samplers": [{"input": 0, "output": 1}],
+                    "channels": [{"sampler": 0, "target": {"node": 0, "path": "rotation"}}]},
+                   {"name": "Short", "samplers": [{"input": 2, "output": 1}],
                     "channels": [{"sampler": 0, "target": {"node": 0, "path": "rotation"}}]}]})");
   ikg::test::write_file(dir / "g.json", R"({"ikgraph": 1, "nodes": {
     "clip": {"type": "SampleClip"},
@@ -269,6 +274,9 @@ TEST_CASE("planning from the incoming pose at a rate too high for the clip is re
                  "g.json: nodes.plant.plan_from: the pose reaching it cannot be baked over clip "
                  "\"Long\": 1e+07 s at 30 fps is 3e+08 frames of 4 joints");
   CHECK_FALSE(fs::exists(dir / "b.glb"));
+  // The graph is planned over the clip asked for only: the long one cannot fail the short one.
+  REQUIRE(run_ikgraph(bake + " --output " + quoted(dir / "s.glb") + " --fps 30 --clip Short")
+              .exit_code == 0);
 }
 
 TEST_CASE("ikgraph test: a number beyond float, or a negative distance, is bad input",

@@ -172,7 +172,7 @@ void prepare(Pipeline& p, std::size_t i) {
     ++p.inputs_done;
   };
   if (p.skipped(i)) return failed(Error{"skipped"});
-  auto prepared = prepare_graph(std::move(*in.files), o.skin, o.fps);
+  auto prepared = prepare_graph(std::move(*in.files), o.skin, o.clip, o.fps);
   in.files.reset();
   if (!prepared) return failed(prepared.error());
   in.job = std::move(*prepared);
@@ -184,13 +184,7 @@ void prepare(Pipeline& p, std::size_t i) {
   if (o.all_clips) {
     for (int c = 0; c < static_cast<int>(job.clips.size()); ++c) indices.push_back(c);
   } else {
-    int index = 0;
-    if (!o.clip.empty()) {
-      auto found = job.document.find_clip(o.clip);
-      if (!found) return failed(found.error());
-      index = *found;
-    }
-    indices.push_back(index);
+    indices.push_back(job.clip);  // --clip, found by prepare_graph
   }
   in.units = report_units(job.target_skeleton(), o.units);
   if (!o.feet.empty()) {
@@ -263,7 +257,7 @@ void bake_clip(Pipeline& p, std::size_t i, std::size_t k) {
     if (p.skipped(i)) return Error{"skipped"};
     const Clip& clip = job.clips[c.index];
     CompiledGraphPtr graph = job.graph;
-    if (c.index != 0) {
+    if (c.index != job.clip) {
       auto compiled = job.compile_for(c.index);
       if (!compiled) return compiled.error();
       graph = std::move(*compiled);

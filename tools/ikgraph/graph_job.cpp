@@ -15,13 +15,13 @@ JobFiles load_job_files(const std::filesystem::path& graph_path,
 
 Result<std::unique_ptr<GraphJob>> prepare_graph(const std::filesystem::path& graph_path,
                                                 const std::filesystem::path& input,
-                                                const std::string& skin, float fps) {
+                                                const std::string& skin) {
   // The files first: another thread may still be loading the plugins.
-  return prepare_graph(load_job_files(graph_path, input), skin, fps);
+  return prepare_graph(load_job_files(graph_path, input), skin, "", 0.0f);
 }
 
 Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::string& skin,
-                                                float fps) {
+                                                const std::string& clip, float fps) {
   // A plugin that failed to load is the error reported first.
   auto registry = node_registry();
   if (!registry) return registry.error();
@@ -36,11 +36,17 @@ Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::strin
   if (!chosen) return chosen.error();
   job->skeleton = *chosen;
   for (const Clip& c : job->document.clips) job->clips.push_back(bind(c, job->target_skeleton()));
+  if (!clip.empty()) {
+    auto found = job->document.find_clip(clip);
+    if (!found) return found.error();
+    job->clip = *found;
+  }
 
   job->graph_file = std::move(*graph_file);
   job->registry = *registry;
   job->fps = fps;
-  auto compiled = job->compile_for(0);
+  // Only for the clip asked for: another clip, too long to plan over at `fps`, cannot fail it.
+  auto compiled = job->compile_for(job->clip);
   if (!compiled) return compiled.error();
   job->graph = std::move(*compiled);
   return job;

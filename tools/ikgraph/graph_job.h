@@ -20,7 +20,8 @@ struct GraphJob {
   std::vector<Clip> clips;  // every clip of the document, bound to the skeleton
   GraphFile graph_file;
   const NodeRegistry* registry = nullptr;
-  CompiledGraphPtr graph;  // compiled with the first clip as the main clip
+  int clip = 0;            // the clip `graph` is compiled for (its main clip)
+  CompiledGraphPtr graph;  // compiled with clips[clip] as the main clip
   float fps = 0.0f;        // the rate its clips are baked at (CompileTarget::fps); 0: key rates
 
   const Skeleton& target_skeleton() const { return document.skeletons[skeleton]; }
@@ -38,15 +39,16 @@ JobFiles load_job_files(const std::filesystem::path& graph_path,
                         const std::filesystem::path& input);
 
 // Loads `input`, picks the skeleton (`skin`: name or index, empty for 0), binds its clips and
-// compiles `graph_path` against them, for baking at `fps` (0: each clip's key rate). Errors: one
-// line per problem, the file named in each. The job is heap-allocated because the compiled graph
-// points into it.
+// compiles `graph_path` against them, the first clip as the main clip. Errors: one line per
+// problem, the file named in each. The job is heap-allocated because the compiled graph points
+// into it.
 Result<std::unique_ptr<GraphJob>> prepare_graph(const std::filesystem::path& graph_path,
                                                 const std::filesystem::path& input,
-                                                const std::string& skin, float fps = 0.0f);
-// The same, from files already loaded.
+                                                const std::string& skin);
+// The same from files already loaded, with `clip` as the main clip (name or index, empty for the
+// first), for baking at `fps` (0: each clip's key rate).
 Result<std::unique_ptr<GraphJob>> prepare_graph(JobFiles files, const std::string& skin,
-                                                float fps = 0.0f);
+                                                const std::string& clip, float fps);
 
 // The files a graph reads by name (a heightfield, say): its string parameters that name an existing
 // file, resolved as the compiler resolves them, with the element that names each. Commands that
