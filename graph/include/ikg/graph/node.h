@@ -201,11 +201,12 @@ class NodeCompileContext {
 
   // What reaches the Pose input `input` over the whole clip being baked, as a clip bound to the
   // skeleton: the nodes before this one, baked at the frames the graph will be (CompileTarget::fps,
-  // else the clip's key rate), as LINEAR keys. For nodes
-  // that plan from the pose they receive rather than from the source clip (FootPlant's
-  // `plan_from: incoming`). Computed once per input and kept as long as the compiled graph.
-  // nullptr, after reporting why on `field`, when there is no clip being baked or the nodes before
-  // this one do not compile; nullptr without a message when the graph's links are already broken.
+  // else the clip's key rate), as LINEAR keys. For nodes that plan from the pose they receive
+  // rather than from the source clip (FootPlant's `plan_from: incoming`). Computed once per input
+  // and kept as long as the compiled graph.
+  // nullptr, after reporting why on `field`, when there is no clip being baked, it is too long to
+  // bake at that rate (bake_too_large) or the nodes before this one do not compile; nullptr without
+  // a message when the graph's links are already broken.
   virtual const Clip* incoming_clip(std::string_view input, std::string_view field) = 0;
 
   // The usual bone-chain rule of IK nodes: `ancestor` must be `joint` itself or above it. Reports
