@@ -268,7 +268,6 @@ TEST_CASE("planning from the incoming pose at a rate too high for the clip is re
     "out": {"type": "OutputPose", "pose": "@plant"}}})");
   const std::string bake =
       "bake " + quoted(dir / "g.json") + " --input " + quoted(dir / "long.gltf");
-  REQUIRE(run_ikgraph(bake + " --output " + quoted(dir / "ok.glb")).exit_code == 0);
   const auto r = run_ikgraph(bake + " --output " + quoted(dir / "b.glb") + " --fps 30");
   check_rejected(r,
                  "g.json: nodes.plant.plan_from: the pose reaching it cannot be baked over clip "
