@@ -9,6 +9,7 @@
 
 #include "foot_plan.h"
 #include "ground_params.h"
+#include "ikg/graph/baker.h"
 #include "ikg/graph/skeletal_control.h"
 #include "ikg/ik/nodes.h"
 #include "ikg/ik/two_bone_ik.h"
@@ -335,7 +336,8 @@ class FootPlantNode final : public SkeletalControl {
                                   "\"");
 
     const Clip* clip = nullptr;
-    if (ctx.param<PinType::enum_>("plan_from") == plan_from_incoming) {
+    const bool incoming = ctx.param<PinType::enum_>("plan_from") == plan_from_incoming;
+    if (incoming) {
       if (ctx.param_given("clip"))
         ctx.error("clip", "give either a clip to plan from or plan_from: incoming, not both");
       else
@@ -346,6 +348,14 @@ class FootPlantNode final : public SkeletalControl {
     const std::vector<GivenContact> given =
         compile_given_contacts(ctx, static_cast<int>(legs_.size()), clip);
     if (!ok || !clip || !ground) return;
+    // The pelvis drop and terrain rises sample the whole clip at twice its key rate, at least 60
+    // times a second: a damaged key time (two keys 1e7 s apart) would be billions of samples.
+    const float plan_rate = 2.0f * std::max(key_rate(*clip), 30.0f);
+    if (auto why = bake_too_large(*clip, plan_rate, skeleton.joint_count())) {
+      ctx.error(incoming ? "plan_from" : "clip",
+                "clip \"" + clip->name + "\" is too long to plan over: " + *why);
+      return;
+    }
     std::vector<int> points;
     for (const Leg& leg : legs_) points.push_back(leg.contact);
     settings.ground = &ground_;

@@ -268,6 +268,12 @@ TEST_CASE("planning from the incoming pose at a rate too high for the clip is re
     "out": {"type": "OutputPose", "pose": "@plant"}}})");
   const std::string bake =
       "bake " + quoted(dir / "g.json") + " --input " + quoted(dir / "long.gltf");
+  // At its key rate it bakes in two frames, but FootPlant plans its pelvis over the whole clip at
+  // 60 samples a second or more: refused in one line (it was billions of samples, a hang).
+  check_rejected(run_ikgraph(bake + " --output " + quoted(dir / "k.glb")),
+                 "g.json: nodes.plant.plan_from: clip \"Long reaching nodes.plant\" is too long to "
+                 "plan over: 1e+07 s at 60 fps is 6e+08 frames of 4 joints");
+  CHECK_FALSE(fs::exists(dir / "k.glb"));
   const auto r = run_ikgraph(bake + " --output " + quoted(dir / "b.glb") + " --fps 30");
   check_rejected(r,
                  "g.json: nodes.plant.plan_from: the pose reaching it cannot be baked over clip "
